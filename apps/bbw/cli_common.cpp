@@ -1,0 +1,82 @@
+#include "cli_common.hpp"
+
+#include <unistd.h>
+
+#include <cstdio>
+#include <filesystem>
+
+#include "bbw/error.hpp"
+#include "bbw/mesh.hpp"
+
+namespace bbw::cli {
+
+ProgressBar::ProgressBar() : tty_(isatty(STDERR_FILENO) != 0) {}
+ProgressBar::~ProgressBar() {
+  finish();
+}
+
+bool ProgressBar::update(double fraction, const char* stage) {
+  if (!tty_) return true;
+  const int permille = static_cast<int>(fraction * 1000.0);
+  if (permille == last_permille_ && last_stage_ == stage) return true;
+  last_permille_ = permille;
+  last_stage_ = stage;
+  const int width = 30, filled = static_cast<int>(fraction * width + 0.5);
+  std::string bar(filled, '#');
+  bar.resize(width, '.');
+  std::fprintf(stderr, "\r%-12s [%s] %5.1f%%", stage, bar.c_str(), fraction * 100.0);
+  std::fflush(stderr);
+  drawn_ = true;
+  return true;
+}
+
+ProgressFn ProgressBar::fn() {
+  if (!tty_) return {};
+  return [this](double f, const char* s) { return update(f, s); };
+}
+
+void ProgressBar::finish() {
+  if (drawn_) {
+    std::fprintf(stderr, "\n");
+    drawn_ = false;
+  }
+}
+
+Rig load_rig(const std::string& domain_path, const std::string& handles_path) {
+  Rig rig;
+  rig.file = read_domain(domain_path);
+  validate_domain(rig.file.domain, domain_path);
+  Handles H = read_handles(handles_path);
+  validate_handles(H, handles_path);
+  rig.handles = handles_for_dim(H, rig.file.domain.dim(), rig.file.plane_z);
+  try {
+    rig.bc = boundary_conditions(rig.file.domain.V, rig.file.domain.T, rig.handles);
+  } catch (const InvalidInput& e) {
+    throw InvalidInput(handles_path + " on " + domain_path + ": " + e.what());
+  }
+  return rig;
+}
+
+void write_weights(const std::string& path, const Eigen::MatrixXd& W, bool binary) {
+  const std::string ext = std::filesystem::path(path).extension().string();
+  if (ext == ".dmat")
+    write_dmat(path, W, binary);
+  else if (ext == ".csv")
+    write_csv(path, W);
+  else
+    throw Error(path + ": unknown weights format '" + ext + "' (use .dmat or .csv)");
+}
+
+void refuse_overwrite(const std::string& out, const std::string& in) {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  if (fs::exists(out, ec) && fs::equivalent(out, in, ec))
+    throw Error(out + ": refusing to overwrite an input file");
+}
+
+std::string weight_name(const Handles& H, int j) {
+  if (j < static_cast<int>(H.names.size()) && !H.names[j].empty()) return H.names[j];
+  return "handle " + std::to_string(j);
+}
+
+}  // namespace bbw::cli

@@ -1,0 +1,156 @@
+// `bbw weights`, `bbw demo` and `bbw bench weights`.
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <nlohmann/json.hpp>
+
+#include "bbw/error.hpp"
+#include "bbw/examples.hpp"
+#include "bbw/render.hpp"
+#include "cli_common.hpp"
+#include "commands.hpp"
+
+namespace bbw::cli {
+
+namespace {
+
+nlohmann::json report_json(const Rig* rig, const Eigen::MatrixXd& V, const Eigen::MatrixXi& T,
+                           const Handles& H, const BoundaryConditions& bc, const BbwOptions& opt,
+                           const BbwResult& res) {
+  using nlohmann::json;
+  json j;
+  j["dim"] = V.cols();
+  j["vertices"] = V.rows();
+  j["elements"] = T.rows();
+  j["handles"] = H.num_weights();
+  j["point_handles"] = H.P.size();
+  j["bones"] = H.BE.rows();
+  j["constrained_vertices"] = bc.b.size();
+  j["normalize"] = to_string(opt.normalize);
+  j["tol"] = opt.tol;
+  j["threads"] = res.threads;
+  j["status"] = to_string(res.status);
+  j["max_kkt"] = res.kkt;
+  j["partition_error"] = res.partition_error;
+  j["min_weight"] = res.W.size() ? res.W.minCoeff() : 0.0;
+  j["max_weight"] = res.W.size() ? res.W.maxCoeff() : 0.0;
+  j["timings"] = {{"assemble_s", res.timings.assemble},
+                  {"analyse_s", res.timings.analyse},
+                  {"solve_s", res.timings.solve},
+                  {"total_s", res.timings.total}};
+  json per = json::array();
+  for (size_t q = 0; q < res.handles.size(); ++q) {
+    const HandleReport& h = res.handles[q];
+    json e = {
+        {"status", to_string(h.status)}, {"iterations", h.iterations}, {"kkt", h.kkt},
+        {"at_lower", h.at_lower},        {"at_upper", h.at_upper},     {"seconds", h.seconds}};
+    if (opt.normalize != Normalize::constraint) e["name"] = weight_name(H, static_cast<int>(q));
+    per.push_back(e);
+  }
+  j[opt.normalize == Normalize::constraint ? "coupled" : "per_handle"] = per;
+  (void)rig;
+  return j;
+}
+
+BbwResult solve_with_progress(const Eigen::MatrixXd& V, const Eigen::MatrixXi& T,
+                              const BoundaryConditions& bc, BbwOptions opt) {
+  ProgressBar bar;
+  opt.progress = bar.fn();
+  BbwResult res = bbw(V, T, bc.b, bc.bc, opt);
+  bar.finish();
+  return res;
+}
+
+}  // namespace
+
+int run_weights(const WeightsArgs& a) {
+  refuse_overwrite(a.output, a.domain);
+  refuse_overwrite(a.output, a.handles);
+  if (!a.report.empty()) {
+    refuse_overwrite(a.report, a.domain);
+    refuse_overwrite(a.report, a.handles);
+  }
+  const Rig rig = load_rig(a.domain, a.handles);
+  const Domain& D = rig.file.domain;
+  const BbwResult res = solve_with_progress(D.V, D.T, rig.bc, a.options);
+  if (!a.report.empty())
+    write_file_atomic(
+        a.report, report_json(&rig, D.V, D.T, rig.handles, rig.bc, a.options, res).dump(2) + "\n");
+  std::fprintf(stderr, "bbw weights: %s\n", res.brief_report().c_str());
+  if (!res.ok()) {
+    std::fprintf(stderr,
+                 "bbw weights: error: the solver did not certify the weights (status %s, KKT "
+                 "%.3g > tol %.3g); %s not written\n",
+                 to_string(res.status), res.kkt, a.options.tol, a.output.c_str());
+    return kNotConverged;
+  }
+  write_weights(a.output, res.W, a.binary);
+  return kOk;
+}
+
+int run_demo(const DemoArgs& a) {
+  namespace fs = std::filesystem;
+  const Example ex = make_example(a.example);
+  std::fprintf(stderr, "bbw demo: example '%s': %s\n", ex.name.c_str(), ex.description.c_str());
+  const BoundaryConditions bc = boundary_conditions(ex.V, ex.T, ex.H);
+  BbwOptions opt;
+  opt.threads = a.threads;
+  const BbwResult res = solve_with_progress(ex.V, ex.T, bc, opt);
+  std::fprintf(stderr, "bbw demo: %s\n", res.brief_report().c_str());
+  if (!res.ok()) return kNotConverged;
+  fs::create_directories(a.out_dir);
+  const std::string dir = a.out_dir + "/";
+  Eigen::MatrixXd V3 = Eigen::MatrixXd::Zero(ex.V.rows(), 3);
+  V3.leftCols(ex.V.cols()) = ex.V;
+  if (ex.T.cols() == 3) write_obj(dir + "domain.obj", V3, ex.T);
+  write_dmat(dir + "weights.dmat", res.W);
+  write_file_atomic(dir + "report.json",
+                    report_json(nullptr, ex.V, ex.T, ex.H, bc, opt, res).dump(2) + "\n");
+  // A contact sheet: one colour map per handle.
+  const Eigen::MatrixXi F = ex.T.cols() == 3 ? ex.T : boundary_faces(ex.T);
+  std::vector<Image> tiles;
+  std::vector<std::string> labels;
+  for (int j = 0; j < res.W.cols(); ++j) {
+    tiles.push_back(render_scalar(ex.V, F, res.W.col(j), 256));
+    labels.push_back(weight_name(ex.H, j));
+  }
+  write_png(dir + "weights.png", contact_sheet(tiles, labels, 4));
+  std::printf("wrote %sdomain.obj, %sweights.dmat (%d x %d), %sreport.json, %sweights.png\n",
+              dir.c_str(), dir.c_str(), static_cast<int>(res.W.rows()),
+              static_cast<int>(res.W.cols()), dir.c_str(), dir.c_str());
+  return kOk;
+}
+
+int run_bench_weights(const BenchWeightsArgs& a) {
+  const Rig rig = load_rig(a.domain, a.handles);
+  const Domain& D = rig.file.domain;
+  double best_unc = INFINITY, best_bbw = INFINITY, max_kkt = 0.0;
+  int max_iter = 0, threads = 1;
+  SolveStatus status = SolveStatus::converged;
+  for (int r = 0; r < a.repeat; ++r) {
+    const UnconstrainedResult u =
+        biharmonic_unconstrained(D.V, D.T, rig.bc.b, rig.bc.bc, a.options.threads);
+    best_unc = std::min(best_unc, u.seconds_solve);
+    BbwOptions opt = a.options;
+    const BbwResult res = bbw(D.V, D.T, rig.bc.b, rig.bc.bc, opt);
+    const double t = res.timings.analyse + res.timings.solve;
+    best_bbw = std::min(best_bbw, t);
+    max_kkt = std::max(max_kkt, res.kkt);
+    status = res.status;
+    threads = res.threads;
+    for (const auto& h : res.handles) max_iter = std::max(max_iter, h.iterations);
+    std::fprintf(stderr, "run %d: unconstrained %.4f s, bbw %.4f s (%s)\n", r + 1, u.seconds_solve,
+                 t, res.brief_report().c_str());
+  }
+  nlohmann::json j = {{"domain", a.domain},          {"handles", a.handles},
+                      {"vertices", D.V.rows()},      {"elements", D.T.rows()},
+                      {"weights", rig.bc.bc.cols()}, {"normalize", to_string(a.options.normalize)},
+                      {"threads", threads},          {"status", to_string(status)},
+                      {"max_kkt", max_kkt},          {"max_iterations", max_iter},
+                      {"unconstrained_s", best_unc}, {"bbw_s", best_bbw},
+                      {"ratio", best_bbw / best_unc}};
+  std::printf("%s\n", j.dump().c_str());
+  return status == SolveStatus::converged ? kOk : kNotConverged;
+}
+
+}  // namespace bbw::cli

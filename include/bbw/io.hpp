@@ -1,0 +1,60 @@
+// Readers and writers. Every reader throws ParseError("FILE:LINE: reason") on malformed
+// input; every writer writes to a temporary file next to the target and renames it into
+// place, so a failed write never leaves a half-written file.
+#pragma once
+
+#include <Eigen/Core>
+#include <string>
+
+#include "bbw/handles.hpp"
+#include "bbw/mesh.hpp"
+
+namespace bbw {
+
+// Triangle meshes: OBJ, OFF, PLY (ASCII and binary little/big endian), STL (ASCII and
+// binary), chosen by extension (case-insensitive). Polygons are fan-triangulated.
+// STL's duplicated corners are merged exactly.
+TriMesh read_triangle_mesh(const std::string& path);
+void write_obj(const std::string& path, const Eigen::MatrixXd& V, const Eigen::MatrixXi& F);
+
+// Tet meshes: Medit ".mesh" (ASCII; Vertices, Triangles, Tetrahedra; 1-based) or TetGen
+// ".node"/".ele" (give either; the other is found beside it; 0- or 1-based as declared by
+// the first index).
+TetMesh read_tet_mesh(const std::string& path);
+void write_medit(const std::string& path, const TetMesh& mesh);
+
+// A domain mesh: a tet mesh (".mesh", ".node", ".ele") gives a 3D domain; a triangle mesh
+// gives a 2D domain when it is planar (DomainFile::plane_z records its z) and an error
+// otherwise.
+struct DomainFile {
+  Domain domain;
+  double plane_z = 0.0;  // the z of a planar triangle mesh
+  TetMesh tets;          // as read, when the file is a tet mesh
+  TriMesh tris;          // as read, when the file is a triangle mesh
+};
+DomainFile read_domain(const std::string& path);
+
+// Handles from libigl's TGF ("index x y z [ignored...]", "#", edges "a b [bone pseudo
+// cage]" 1-based, "#"), 3D positions. An edge without flags is a bone. Joints on no bone
+// are point handles in file order; bones follow in file order.
+Handles read_tgf(const std::string& path);
+
+// Handles from our JSON schema (see docs/handles-json.md).
+Handles read_handles_json(const std::string& path);
+
+// By extension: ".tgf" or ".json".
+Handles read_handles(const std::string& path);
+
+// Dense matrices as libigl's DMAT: ASCII ("cols rows" then values column-major) or
+// binary ("0 0", "cols rows", little-endian doubles column-major). read_dmat detects
+// which.
+Eigen::MatrixXd read_dmat(const std::string& path);
+void write_dmat(const std::string& path, const Eigen::MatrixXd& W, bool binary = false);
+
+// CSV: one row per line, comma separated, full double precision.
+void write_csv(const std::string& path, const Eigen::MatrixXd& W);
+
+// Writes `contents` to `path` atomically (temporary file + rename). Throws Error.
+void write_file_atomic(const std::string& path, const std::string& contents);
+
+}  // namespace bbw

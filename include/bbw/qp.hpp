@@ -1,0 +1,60 @@
+// Convex QPs with box constraints sharing one Hessian: the numerical core of BBW.
+//   for each column r of R:  minimise 1/2 x^T A x - r^T x  subject to 0 <= x <= 1
+// A is sparse symmetric positive definite (#n by #n); columns are independent, solved in
+// parallel, each certified by its KKT residual.
+#pragma once
+
+#include <Eigen/Core>
+#include <Eigen/SparseCore>
+#include <atomic>
+#include <vector>
+
+#include "bbw/weights.hpp"
+
+namespace bbw {
+
+struct BoxQpOptions {
+  double tol = 1e-8;   // accepted KKT relative residual (see kkt_scale)
+  int max_iter = 200;  // active-set iterations per column
+  int threads = 0;     // 0: hardware threads
+  // ADMM iterations on all columns at once before the exact active-set phase (one
+  // factorisation of A + rho I serves them all); 0 disables it.
+  int admm_iterations = 0;
+  double admm_rho = 0.0;  // 0: automatic, admm_rho_scale * mean(diag A)
+  double admm_rho_scale = 1e-3;
+  std::atomic<bool>* cancel = nullptr;       // set to stop early (status cancelled)
+  std::atomic<int>* columns_done = nullptr;  // incremented as columns finish
+};
+
+struct BoxQpResult {
+  Eigen::MatrixXd X;                  // #n by #k solutions, exactly within [0,1]
+  std::vector<HandleReport> columns;  // #k outcomes
+  double factor_nnz = 0.0;            // non-zeros of the factor of A
+  double seconds_analyse = 0.0;       // ordering
+  double seconds_warm = 0.0;          // unconstrained / ADMM warm start
+  double seconds_active_set = 0.0;    // exact phase
+  int threads = 1;
+};
+
+// Denominator of the relative KKT residual of column j at x: max |S x + s0(:,j)|, e.g. the
+// gradient at the constrained vertices of the full problem (S = Q_bf, s0 = Q_bb bc).
+// With S empty the residual is absolute.
+struct KktScale {
+  Eigen::SparseMatrix<double> S;  // #m by #n
+  Eigen::MatrixXd s0;             // #m by #k
+};
+
+[[nodiscard]] BoxQpResult solve_box_qp(const Eigen::SparseMatrix<double>& A,
+                                       const Eigen::MatrixXd& R, const KktScale& kkt_scale,
+                                       const BoxQpOptions& options);
+
+// The unconstrained solutions A^-1 R with one factorisation (the baseline the speed of
+// solve_box_qp is measured against). Throws Error when A is not positive definite.
+Eigen::MatrixXd solve_unconstrained(const Eigen::SparseMatrix<double>& A, const Eigen::MatrixXd& R);
+
+// Projected-gradient residual of x for the box QP: max over i of |g_i| where
+// 0 < x_i < 1, |min(g_i,0)| where x_i = 0, max(g_i,0) where x_i = 1, with g = A x - r.
+double projected_gradient_norm(const Eigen::SparseMatrix<double>& A, const Eigen::VectorXd& x,
+                               const Eigen::VectorXd& r);
+
+}  // namespace bbw

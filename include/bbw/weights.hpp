@@ -1,0 +1,114 @@
+// Bounded biharmonic weights (Jacobson et al. 2011): per handle j
+//   minimise 1/2 w_j^T Q w_j   subject to  w_j(b) = bc(:,j),  0 <= w_j <= 1,
+// with Q = L M^-1 L, solved exactly and certified by the KKT conditions.
+#pragma once
+
+#include <Eigen/Core>
+#include <Eigen/SparseCore>
+#include <functional>
+#include <string>
+#include <vector>
+
+namespace bbw {
+
+// How partition of unity is obtained.
+enum class Normalize {
+  divide,      // solve each handle independently, then w_j <- w_j / sum_i w_i (the paper)
+  none,        // the raw per-handle QP solutions
+  constraint,  // one coupled QP with sum_j w_j = 1 imposed at every vertex
+};
+const char* to_string(Normalize n);
+// Parses "divide" | "none" | "constraint"; throws Error otherwise.
+Normalize parse_normalize(const std::string& s);
+
+// Progress callback: fraction in [0,1] and a short stage name. Return false to cancel.
+using ProgressFn = std::function<bool(double fraction, const char* stage)>;
+
+struct BbwOptions {
+  Normalize normalize = Normalize::divide;
+  double tol = 1e-8;   // KKT relative residual accepted (see kkt_residual)
+  int max_iter = 200;  // active-set iterations per handle
+  int threads = 0;     // worker threads over handles; 0: all hardware threads
+  // ADMM iterations on all handles at once (one shared factorisation) to predict the
+  // active sets before the exact phase; 0 starts from the unconstrained solution.
+  int admm_iterations = 100;
+  double admm_rho_scale = 0.0;  // rho = scale * mean(diag Q_ff); 0: 3e-4 in 2D, 3e-3 in 3D
+  ProgressFn progress;
+  // True when the options are usable; otherwise false and *why says what is wrong.
+  bool is_valid(std::string* why) const;
+};
+
+enum class SolveStatus {
+  converged,          // KKT residual <= tol
+  max_iterations,     // stopped at max_iter, residual above tol
+  numerical_failure,  // a factorisation failed (matrix not positive definite)
+  cancelled,          // the progress callback returned false
+};
+const char* to_string(SolveStatus s);
+
+struct HandleReport {
+  SolveStatus status = SolveStatus::converged;
+  int iterations = 0;    // active-set iterations
+  double kkt = 0.0;      // KKT relative residual of the raw solution
+  int at_lower = 0;      // free vertices with w = 0
+  int at_upper = 0;      // free vertices with w = 1
+  double seconds = 0.0;  // wall time spent on this handle
+};
+
+struct BbwTimings {
+  double assemble = 0.0;  // L, M, Q
+  double analyse = 0.0;   // symbolic analysis (ordering)
+  double solve = 0.0;     // the QP
+  double total = 0.0;
+};
+
+struct BbwResult {
+  Eigen::MatrixXd W;                            // #V by #W weights (normalised as requested)
+  std::vector<HandleReport> handles;            // #W per-handle outcomes (for `constraint`: one)
+  SolveStatus status = SolveStatus::converged;  // worst over handles
+  double kkt = 0.0;                             // max KKT residual over handles
+  double partition_error = 0.0;                 // max |sum_j W(i,j) - 1|
+  BbwTimings timings;
+  int threads = 1;  // threads actually used
+  bool ok() const { return status == SolveStatus::converged; }
+  // One line for a CLI, e.g. "converged: 20 handles, max KKT 3.1e-10, 41 iterations".
+  std::string brief_report() const;
+};
+
+// Weights on a domain (2D triangles or 3D tets).
+//   V   #V by dim, T  #T by dim+1
+//   b   #b constrained vertices, bc  #b by #W their values (see boundary_conditions)
+// Throws InvalidInput for inconsistent sizes, a connected component without a
+// constrained vertex, or invalid options. Solver outcomes are in the result's status.
+[[nodiscard]] BbwResult bbw(const Eigen::MatrixXd& V, const Eigen::MatrixXi& T,
+                            const Eigen::VectorXi& b, const Eigen::MatrixXd& bc,
+                            const BbwOptions& options = {});
+
+// Unconstrained biharmonic weights (Botsch & Kobbelt 2004): per handle argmin 1/2 w^T Q w
+// with w(b) = bc(:,j) and no bounds; one factorisation, every handle a right-hand side.
+// They go negative and are the baseline BBW's speed is measured against.
+struct UnconstrainedResult {
+  Eigen::MatrixXd W;              // #V by #W
+  double seconds_assemble = 0.0;  // L, M, Q
+  double seconds_solve = 0.0;     // ordering + factorisation + all solves
+  int threads = 1;                // BLAS threads used
+};
+UnconstrainedResult biharmonic_unconstrained(const Eigen::MatrixXd& V, const Eigen::MatrixXi& T,
+                                             const Eigen::VectorXi& b, const Eigen::MatrixXd& bc,
+                                             int threads = 0);
+
+// KKT relative residual of one handle's solution w (#V) of the box QP with Hessian Q:
+// with g = Q w, over free vertices the projected gradient (g where 0 < w < 1, min(g,0)
+// where w = 0, max(g,0) where w = 1), its max magnitude divided by max |g| over the
+// constrained vertices b. `fixed` marks constrained vertices (#V, true at b).
+double kkt_residual(const Eigen::SparseMatrix<double>& Q, const Eigen::VectorXd& w,
+                    const std::vector<char>& fixed);
+
+// KKT relative residual of the coupled problem (Normalize::constraint): W #V by #W with
+// rows summing to 1; the multiplier of the sum at each free vertex is fitted to the
+// gradients of the weights strictly inside (0,1), then the projected gradients of the
+// Lagrangian are measured as above.
+double kkt_residual_coupled(const Eigen::SparseMatrix<double>& Q, const Eigen::MatrixXd& W,
+                            const std::vector<char>& fixed);
+
+}  // namespace bbw

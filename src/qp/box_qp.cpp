@@ -1,0 +1,314 @@
+// Box-constrained QP: primal-dual active set (Hintermueller, Ito, Kunisch 2002), one
+// exact solve on the current free set per iteration, stopped by the KKT certificate.
+// The free set is factorised with the global fill-reducing ordering restricted to it, so
+// no iteration pays for a new ordering. Optional ADMM warm start shares one
+// factorisation of A + rho I across all columns (see ../shared/docs/SOLVER-NOTES.md).
+#include "bbw/qp.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <memory>
+#include <thread>
+#include <unordered_set>
+
+#include "bbw/error.hpp"
+#include "qp/cholmod_factor.hpp"
+
+namespace bbw {
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double seconds_since(Clock::time_point t0) {
+  return std::chrono::duration<double>(Clock::now() - t0).count();
+}
+
+enum : char { kFree = 0, kLower = 1, kUpper = 2 };
+
+int resolve_threads(int requested) {
+  if (requested > 0) return requested;
+  const unsigned hw = std::thread::hardware_concurrency();
+  return hw ? static_cast<int>(hw) : 1;
+}
+
+// Runs f(column, worker) for every column on `threads` workers.
+template <class F>
+void parallel_columns(int k, int threads, F&& f) {
+  std::atomic<int> next{0};
+  auto work = [&](int worker) {
+    for (int j = next++; j < k; j = next++) f(j, worker);
+  };
+  if (threads <= 1 || k <= 1) {
+    work(0);
+    return;
+  }
+  std::vector<std::thread> pool;
+  for (int t = 0; t < threads; ++t) pool.emplace_back(work, t);
+  for (auto& t : pool) t.join();
+}
+
+// g = A x - r for one column.
+void gradient(const Eigen::SparseMatrix<double>& A, const Eigen::VectorXd& x,
+              const Eigen::VectorXd& r, Eigen::VectorXd& g) {
+  g.noalias() = A * x;
+  g -= r;
+}
+
+double projected_norm(const Eigen::VectorXd& x, const Eigen::VectorXd& g) {
+  double m = 0.0;
+  for (Eigen::Index i = 0; i < x.size(); ++i) {
+    double v;
+    if (x[i] <= 0.0)
+      v = std::min(g[i], 0.0);
+    else if (x[i] >= 1.0)
+      v = std::max(g[i], 0.0);
+    else
+      v = g[i];
+    m = std::max(m, std::abs(v));
+  }
+  return m;
+}
+
+std::uint64_t hash_state(const std::vector<char>& s) {
+  std::uint64_t h = 1469598103934665603ull;
+  for (char c : s) h = (h ^ static_cast<unsigned char>(c)) * 1099511628211ull;
+  return h;
+}
+
+struct Problem {
+  const Eigen::SparseMatrix<double>& A;
+  const Eigen::VectorXd& diag;  // diagonal of A
+  const std::vector<int>& pos;  // position of each row in the global ordering
+  const KktScale& scale;
+};
+
+// Denominator of column j's relative residual at x.
+double scale_at(const KktScale& s, int j, const Eigen::VectorXd& x) {
+  if (s.S.rows() == 0) return 1.0;
+  const double m = (s.S * x + s.s0.col(j)).cwiseAbs().maxCoeff();
+  return m > 0.0 ? m : 1.0;
+}
+
+// One column: primal-dual active set from the initial state, to the KKT tolerance.
+HandleReport solve_column(const Problem& P, int j, const Eigen::VectorXd& r,
+                          std::vector<char> state, Eigen::Ref<Eigen::VectorXd> x_out,
+                          const BoxQpOptions& opt, detail::CholmodFactor& factor,
+                          std::vector<int>& scratch) {
+  const auto t0 = Clock::now();
+  const Eigen::SparseMatrix<double>& A = P.A;
+  const int n = static_cast<int>(A.rows());
+  HandleReport rep;
+  Eigen::VectorXd x(n), g(n), xc(n);
+  std::vector<int> free_list;
+  std::unordered_set<std::uint64_t> seen;
+  int change_limit = n;  // shrinks when the iteration cycles
+  double best_kkt = INFINITY;
+  Eigen::VectorXd best = x_out;
+  rep.status = SolveStatus::max_iterations;
+  for (int it = 1; it <= opt.max_iter; ++it) {
+    if (opt.cancel && opt.cancel->load()) {
+      rep.status = SolveStatus::cancelled;
+      break;
+    }
+    rep.iterations = it;
+    // Free set in the global pivot order: the restriction of a good ordering of A is a
+    // good ordering of its principal submatrix.
+    free_list.clear();
+    for (int i = 0; i < n; ++i)
+      if (state[i] == kFree) free_list.push_back(i);
+    std::sort(free_list.begin(), free_list.end(),
+              [&](int a, int b) { return P.pos[a] < P.pos[b]; });
+    for (int i = 0; i < n; ++i) x[i] = state[i] == kUpper ? 1.0 : 0.0;
+    if (!free_list.empty()) {
+      // rhs = r_F - A_{F,U} * 1 (the lower-active entries are 0).
+      Eigen::MatrixXd rhs(free_list.size(), 1);
+      g.noalias() = A * x;  // A * x_fixed
+      for (size_t k = 0; k < free_list.size(); ++k) rhs(k, 0) = r[free_list[k]] - g[free_list[k]];
+      detail::LowerCsc sub = detail::principal_submatrix(A, free_list, scratch);
+      if (!factor.factorize(sub)) {
+        rep.status = SolveStatus::numerical_failure;
+        break;
+      }
+      factor.solve(rhs);
+      for (size_t k = 0; k < free_list.size(); ++k) x[free_list[k]] = rhs(k, 0);
+    }
+    // Certificate on the iterate clipped to the box: the answer we would return.
+    xc = x.cwiseMax(0.0).cwiseMin(1.0);
+    gradient(A, xc, r, g);
+    const double kkt = projected_norm(xc, g) / scale_at(P.scale, j, xc);
+    if (kkt < best_kkt) {
+      best_kkt = kkt;
+      best = xc;
+    }
+    if (kkt <= opt.tol) {
+      rep.status = SolveStatus::converged;
+      break;
+    }
+    // Active-set update from the unclipped iterate and its gradient.
+    gradient(A, x, r, g);
+    struct Change {
+      int i;
+      char to;
+      double violation;
+    };
+    std::vector<Change> changes;
+    for (int i = 0; i < n; ++i) {
+      switch (state[i]) {
+        case kFree:
+          if (x[i] < 0.0)
+            changes.push_back({i, kLower, -x[i] * P.diag[i]});
+          else if (x[i] > 1.0)
+            changes.push_back({i, kUpper, (x[i] - 1.0) * P.diag[i]});
+          break;
+        case kLower:
+          if (g[i] < 0.0) changes.push_back({i, kFree, -g[i]});
+          break;
+        case kUpper:
+          if (g[i] > 0.0) changes.push_back({i, kFree, g[i]});
+          break;
+      }
+    }
+    if (changes.empty()) break;  // PDAS fixed point without the tolerance: rounding
+    if (static_cast<int>(changes.size()) > change_limit) {
+      std::nth_element(changes.begin(), changes.begin() + change_limit, changes.end(),
+                       [](const Change& a, const Change& b) { return a.violation > b.violation; });
+      changes.resize(change_limit);
+    }
+    for (const Change& c : changes) state[c.i] = c.to;
+    // Anti-cycling: a state seen before means the full PDAS step is cycling; from then on
+    // take only the largest violations, halving the budget each time it happens again.
+    if (!seen.insert(hash_state(state)).second)
+      change_limit = std::max(1, std::min(change_limit, static_cast<int>(changes.size())) / 2);
+  }
+  x_out = best;
+  rep.kkt = best_kkt;
+  for (int i = 0; i < n; ++i) {
+    rep.at_lower += best[i] == 0.0;
+    rep.at_upper += best[i] == 1.0;
+  }
+  rep.seconds = seconds_since(t0);
+  return rep;
+}
+
+}  // namespace
+
+double projected_gradient_norm(const Eigen::SparseMatrix<double>& A, const Eigen::VectorXd& x,
+                               const Eigen::VectorXd& r) {
+  Eigen::VectorXd g;
+  gradient(A, x, r, g);
+  return projected_norm(x, g);
+}
+
+Eigen::MatrixXd solve_unconstrained(const Eigen::SparseMatrix<double>& A,
+                                    const Eigen::MatrixXd& R) {
+  const std::vector<int> perm = detail::fill_reducing_ordering(A);
+  std::vector<int> scratch(A.rows(), -1);
+  detail::CholmodFactor f;
+  if (!f.factorize(detail::principal_submatrix(A, perm, scratch)))
+    throw Error("solve_unconstrained: the matrix is not positive definite");
+  Eigen::MatrixXd B(R.rows(), R.cols());
+  for (size_t k = 0; k < perm.size(); ++k) B.row(k) = R.row(perm[k]);
+  f.solve(B);
+  Eigen::MatrixXd X(R.rows(), R.cols());
+  for (size_t k = 0; k < perm.size(); ++k) X.row(perm[k]) = B.row(k);
+  return X;
+}
+
+BoxQpResult solve_box_qp(const Eigen::SparseMatrix<double>& A, const Eigen::MatrixXd& R,
+                         const KktScale& kkt_scale, const BoxQpOptions& opt) {
+  const int n = static_cast<int>(A.rows());
+  const int k = static_cast<int>(R.cols());
+  if (A.cols() != n || R.rows() != n ||
+      (kkt_scale.S.rows() > 0 &&
+       (kkt_scale.S.cols() != n || kkt_scale.s0.rows() != kkt_scale.S.rows() ||
+        kkt_scale.s0.cols() != k)))
+    throw Error("solve_box_qp: inconsistent sizes");
+  BoxQpResult res;
+  res.X.resize(n, k);
+  res.columns.resize(k);
+  res.threads = std::max(1, std::min(resolve_threads(opt.threads), k));
+  if (n == 0) return res;
+
+  auto t0 = Clock::now();
+  const std::vector<int> perm = detail::fill_reducing_ordering(A);
+  std::vector<int> pos(n);
+  for (int q = 0; q < n; ++q) pos[perm[q]] = q;
+  res.seconds_analyse = seconds_since(t0);
+
+  // Warm start on all columns at once with one factorisation (BLAS threads for it).
+  t0 = Clock::now();
+  std::vector<int> scratch(n, -1);
+  Eigen::MatrixXd X0(n, k);
+  std::vector<std::vector<char>> state0(k, std::vector<char>(n, kFree));
+  {
+    detail::CholmodFactor f;
+    const detail::LowerCsc Aperm = detail::principal_submatrix(A, perm, scratch);
+    auto to_perm = [&](const Eigen::MatrixXd& M) {
+      Eigen::MatrixXd B(n, M.cols());
+      for (int q = 0; q < n; ++q) B.row(q) = M.row(perm[q]);
+      return B;
+    };
+    auto from_perm = [&](const Eigen::MatrixXd& B, Eigen::MatrixXd& M) {
+      for (int q = 0; q < n; ++q) M.row(perm[q]) = B.row(q);
+    };
+    if (opt.admm_iterations > 0) {
+      double rho = opt.admm_rho;
+      if (rho <= 0.0) rho = opt.admm_rho_scale * A.diagonal().mean();
+      if (!f.factorize(Aperm, rho)) throw Error("solve_box_qp: A + rho I is not positive definite");
+      res.factor_nnz = f.factor_nnz();
+      // ADMM on x = z, z in the box; u the scaled dual. Over-relaxation 1.6.
+      const double alpha = 1.6;
+      const Eigen::MatrixXd Rp = to_perm(R);
+      Eigen::MatrixXd z = Eigen::MatrixXd::Zero(n, k), u = Eigen::MatrixXd::Zero(n, k), x(n, k);
+      for (int it = 0; it < opt.admm_iterations; ++it) {
+        x = Rp + rho * (z - u);
+        f.solve(x);
+        const Eigen::MatrixXd xh = alpha * x + (1.0 - alpha) * z;
+        z = (xh + u).cwiseMax(0.0).cwiseMin(1.0);
+        u += xh - z;
+        if (opt.cancel && opt.cancel->load()) break;
+      }
+      from_perm(z, X0);
+      Eigen::MatrixXd U(n, k);
+      from_perm(u, U);
+      for (int j = 0; j < k; ++j)
+        for (int i = 0; i < n; ++i) {
+          if (X0(i, j) <= 0.0 && U(i, j) < 0.0) state0[j][i] = kLower;
+          if (X0(i, j) >= 1.0 && U(i, j) > 0.0) state0[j][i] = kUpper;
+        }
+    } else {
+      if (!f.factorize(Aperm)) throw Error("solve_box_qp: the matrix is not positive definite");
+      res.factor_nnz = f.factor_nnz();
+      Eigen::MatrixXd B = to_perm(R);
+      f.solve(B);
+      from_perm(B, X0);
+      for (int j = 0; j < k; ++j)
+        for (int i = 0; i < n; ++i) {
+          if (X0(i, j) < 0.0) state0[j][i] = kLower;
+          if (X0(i, j) > 1.0) state0[j][i] = kUpper;
+        }
+    }
+  }
+  res.seconds_warm = seconds_since(t0);
+
+  // Exact phase, columns in parallel, one BLAS thread each when there are several.
+  t0 = Clock::now();
+  const int old_blas = res.threads > 1 ? detail::set_blas_threads(1) : 0;
+  std::vector<std::unique_ptr<detail::CholmodFactor>> factors(res.threads);
+  std::vector<std::vector<int>> scratches(res.threads, std::vector<int>(n, -1));
+  for (auto& f : factors) f = std::make_unique<detail::CholmodFactor>();
+  const Eigen::VectorXd diag = A.diagonal();
+  const Problem P{A, diag, pos, kkt_scale};
+  res.X = X0.cwiseMax(0.0).cwiseMin(1.0);
+  parallel_columns(k, res.threads, [&](int j, int w) {
+    res.columns[j] =
+        solve_column(P, j, R.col(j), state0[j], res.X.col(j), opt, *factors[w], scratches[w]);
+    if (opt.columns_done) ++*opt.columns_done;
+  });
+  if (old_blas > 0) detail::set_blas_threads(old_blas);
+  res.seconds_active_set = seconds_since(t0);
+  return res;
+}
+
+}  // namespace bbw

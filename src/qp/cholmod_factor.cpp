@@ -1,0 +1,177 @@
+#include "qp/cholmod_factor.hpp"
+
+#include <cholmod.h>
+#include <dlfcn.h>
+
+#include <algorithm>
+#include <cstring>
+#include <stdexcept>
+
+namespace bbw::detail {
+
+LowerCsc lower_of(const Eigen::SparseMatrix<double>& A) {
+  std::vector<int> S(A.rows());
+  for (int k = 0; k < A.rows(); ++k) S[k] = k;
+  std::vector<int> scratch(A.rows(), -1);
+  return principal_submatrix(A, S, scratch);
+}
+
+LowerCsc principal_submatrix(const Eigen::SparseMatrix<double>& A, const std::vector<int>& S,
+                             std::vector<int>& scratch) {
+  const int n = static_cast<int>(S.size());
+  for (int k = 0; k < n; ++k) scratch[S[k]] = k;
+  LowerCsc out;
+  out.n = n;
+  out.p.assign(n + 1, 0);
+  // Count, then fill: column k of the submatrix is column S[k] of A (A is symmetric,
+  // so its column holds the row of the entries we keep).
+  for (int k = 0; k < n; ++k) {
+    int cnt = 0;
+    for (Eigen::SparseMatrix<double>::InnerIterator it(A, S[k]); it; ++it) {
+      const int r = scratch[it.row()];
+      cnt += (r >= k);
+    }
+    out.p[k + 1] = out.p[k] + cnt;
+  }
+  out.i.resize(out.p[n]);
+  out.x.resize(out.p[n]);
+  for (int k = 0; k < n; ++k) {
+    int q = out.p[k];
+    const int begin = q;
+    for (Eigen::SparseMatrix<double>::InnerIterator it(A, S[k]); it; ++it) {
+      const int r = scratch[it.row()];
+      if (r >= k) {
+        out.i[q] = r;
+        out.x[q] = it.value();
+        ++q;
+      }
+    }
+    // CHOLMOD wants sorted row indices within a column for a packed matrix.
+    std::vector<std::pair<int, double>> tmp;
+    tmp.reserve(q - begin);
+    for (int t = begin; t < q; ++t) tmp.emplace_back(out.i[t], out.x[t]);
+    std::sort(tmp.begin(), tmp.end(),
+              [](const auto& a, const auto& b) { return a.first < b.first; });
+    for (int t = begin; t < q; ++t) {
+      out.i[t] = tmp[t - begin].first;
+      out.x[t] = tmp[t - begin].second;
+    }
+  }
+  for (int k = 0; k < n; ++k) scratch[S[k]] = -1;
+  return out;
+}
+
+namespace {
+
+cholmod_sparse view(const LowerCsc& A) {
+  cholmod_sparse s;
+  std::memset(&s, 0, sizeof(s));
+  s.nrow = s.ncol = A.n;
+  s.nzmax = A.i.size();
+  s.p = const_cast<int*>(A.p.data());
+  s.i = const_cast<int*>(A.i.data());
+  s.x = const_cast<double*>(A.x.data());
+  s.stype = -1;  // lower triangle of a symmetric matrix
+  s.itype = CHOLMOD_INT;
+  s.xtype = CHOLMOD_REAL;
+  s.dtype = CHOLMOD_DOUBLE;
+  s.sorted = 1;
+  s.packed = 1;
+  return s;
+}
+
+}  // namespace
+
+std::vector<int> fill_reducing_ordering(const Eigen::SparseMatrix<double>& A) {
+  LowerCsc low = lower_of(A);
+  cholmod_common c;
+  cholmod_start(&c);
+  c.print = 0;
+  c.error_handler = nullptr;
+  cholmod_sparse s = view(low);
+  std::vector<int> perm(low.n);
+  // Pattern-only analysis: the default strategy tries AMD, then METIS / nested
+  // dissection when AMD's fill is high, and keeps the best.
+  cholmod_factor* L = cholmod_analyze(&s, &c);
+  if (!L) {
+    cholmod_finish(&c);
+    throw std::runtime_error("CHOLMOD analysis failed");
+  }
+  const int* P = static_cast<const int*>(L->Perm);
+  std::copy(P, P + low.n, perm.begin());
+  cholmod_free_factor(&L, &c);
+  cholmod_finish(&c);
+  return perm;
+}
+
+struct CholmodFactor::Impl {
+  cholmod_common c;
+  cholmod_factor* L = nullptr;
+  Impl() {
+    cholmod_start(&c);
+    c.print = 0;
+    c.error_handler = nullptr;
+    c.nmethods = 1;
+    c.method[0].ordering = CHOLMOD_NATURAL;
+    c.postorder = 1;
+    c.supernodal = CHOLMOD_SUPERNODAL;
+  }
+  ~Impl() {
+    if (L) cholmod_free_factor(&L, &c);
+    cholmod_finish(&c);
+  }
+};
+
+CholmodFactor::CholmodFactor() : impl_(std::make_unique<Impl>()) {}
+CholmodFactor::~CholmodFactor() = default;
+
+bool CholmodFactor::factorize(const LowerCsc& A, double shift) {
+  if (impl_->L) cholmod_free_factor(&impl_->L, &impl_->c);
+  cholmod_sparse s = view(A);
+  impl_->L = cholmod_analyze(&s, &impl_->c);
+  if (!impl_->L) return false;
+  double beta[2] = {shift, 0.0};
+  const int ok = cholmod_factorize_p(&s, beta, nullptr, 0, impl_->L, &impl_->c);
+  return ok && impl_->c.status == CHOLMOD_OK && impl_->L->minor == impl_->L->n;
+}
+
+void CholmodFactor::solve(Eigen::MatrixXd& B) {
+  if (!impl_->L) throw std::logic_error("CholmodFactor::solve before factorize");
+  if (B.size() == 0) return;
+  cholmod_dense b;
+  std::memset(&b, 0, sizeof(b));
+  b.nrow = B.rows();
+  b.ncol = B.cols();
+  b.nzmax = B.size();
+  b.d = B.rows();
+  b.x = B.data();
+  b.xtype = CHOLMOD_REAL;
+  b.dtype = CHOLMOD_DOUBLE;
+  cholmod_dense* x = cholmod_solve(CHOLMOD_A, impl_->L, &b, &impl_->c);
+  if (!x) throw std::runtime_error("CHOLMOD solve failed");
+  std::memcpy(B.data(), x->x, sizeof(double) * B.size());
+  cholmod_free_dense(&x, &impl_->c);
+}
+
+double CholmodFactor::factor_nnz() const {
+  if (!impl_->L) return 0.0;
+  if (impl_->L->is_super) {
+    // Supernodal: the stored blocks, as CHOLMOD counts them.
+    return static_cast<double>(impl_->L->xsize);
+  }
+  return static_cast<double>(impl_->L->nzmax);
+}
+
+int set_blas_threads(int n) {
+  using SetFn = void (*)(int);
+  using GetFn = int (*)();
+  static_assert(sizeof(SetFn) == sizeof(void*));
+  auto set = reinterpret_cast<SetFn>(dlsym(RTLD_DEFAULT, "openblas_set_num_threads"));
+  auto get = reinterpret_cast<GetFn>(dlsym(RTLD_DEFAULT, "openblas_get_num_threads"));
+  if (!set || !get) return 0;
+  const int old = get();
+  set(n);
+  return old;
+}
+
+}  // namespace bbw::detail

@@ -1,0 +1,58 @@
+// Private: a thin RAII layer over CHOLMOD (supernodal Cholesky) so no backend type
+// reaches a public header. One instance per thread (a cholmod_common is not shared).
+#pragma once
+
+#include <Eigen/Core>
+#include <Eigen/SparseCore>
+#include <memory>
+#include <vector>
+
+namespace bbw::detail {
+
+// Lower triangle of a symmetric matrix in compressed columns, 0-based.
+struct LowerCsc {
+  int n = 0;
+  std::vector<int> p, i;
+  std::vector<double> x;
+};
+
+// Lower triangle of the symmetric A (full storage).
+LowerCsc lower_of(const Eigen::SparseMatrix<double>& A);
+
+// Lower triangle of A(S,S) where S lists rows/columns of A in the order they get in the
+// submatrix (no duplicates); `scratch` is a #A int buffer filled with -1 (restored).
+LowerCsc principal_submatrix(const Eigen::SparseMatrix<double>& A, const std::vector<int>& S,
+                             std::vector<int>& scratch);
+
+// A fill-reducing ordering of the symmetric A (CHOLMOD's choice among AMD / METIS /
+// nested dissection): perm[k] is the k-th pivot.
+std::vector<int> fill_reducing_ordering(const Eigen::SparseMatrix<double>& A);
+
+class CholmodFactor {
+ public:
+  CholmodFactor();
+  ~CholmodFactor();
+  CholmodFactor(const CholmodFactor&) = delete;
+  CholmodFactor& operator=(const CholmodFactor&) = delete;
+
+  // Factorises A + shift*I, taking its rows in the given order (natural ordering of the
+  // already-ordered matrix, no further fill-reducing ordering). Returns false when the
+  // matrix is not positive definite.
+  [[nodiscard]] bool factorize(const LowerCsc& A, double shift = 0.0);
+  // Solves (A + shift I) X = B in place. B is n by k, column-major.
+  void solve(Eigen::MatrixXd& B);
+  // Non-zeros of the factor.
+  double factor_nnz() const;
+  // Memory the factor takes, in bytes (estimate from its non-zeros).
+  double factor_bytes() const { return factor_nnz() * (sizeof(double) + sizeof(int)); }
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+// Sets the number of BLAS threads if the BLAS is OpenBLAS (found at run time); returns
+// the previous count, or 0 when the BLAS cannot be told.
+int set_blas_threads(int n);
+
+}  // namespace bbw::detail

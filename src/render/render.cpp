@@ -1,0 +1,361 @@
+// Software rasteriser for pictures of weights: supersampled colour maps with isolines,
+// contact sheets with captions and a colour bar. Plain CPU code, no GPU.
+#include "bbw/render.hpp"
+
+#include <Eigen/Geometry>
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <limits>
+#include <numbers>
+
+#include "bbw/error.hpp"
+#include "render/font.hpp"
+
+namespace bbw {
+namespace {
+
+using Rgb = std::array<float, 3>;  // 0..255
+
+constexpr double kLevelStep = 0.1;        // isoline spacing in value
+constexpr double kLineHalfWidth = 0.6;    // isoline half width in output pixels
+constexpr float kLineDarken = 0.45f;      // isoline pixels keep this fraction of colour
+constexpr double kAmbient = 0.3;          // shading floor, so faces turned away stay readable
+constexpr double kMarginFraction = 0.06;  // of the tile size, on every side
+constexpr int kMaxSize = 16384;
+
+// Samples per output pixel along each axis. Supersampling antialiases edges and isolines;
+// big images use fewer so the sample buffers stay bounded (about 60 MB at most).
+int supersampling(int size) {
+  return size <= 512 ? 3 : size <= 1024 ? 2 : 1;
+}
+
+// Viridis (matplotlib), sampled at t = 0, 1/8, ..., 1; linear in between.
+constexpr float kViridis[9][3] = {
+    {68, 1, 84},    {72, 36, 117}, {59, 82, 139},  {44, 114, 142}, {33, 145, 140},
+    {39, 173, 129}, {94, 201, 98}, {170, 220, 50}, {253, 231, 37},
+};
+
+Rgb colormap_float(double t) {
+  if (!std::isfinite(t)) return {128, 128, 128};  // grey marks undefined values
+  t = std::clamp(t, 0.0, 1.0) * 8.0;
+  const int i = std::min(static_cast<int>(t), 7);
+  const float f = static_cast<float>(t - i);
+  Rgb c;
+  for (int k = 0; k < 3; ++k) c[k] = kViridis[i][k] + f * (kViridis[i + 1][k] - kViridis[i][k]);
+  return c;
+}
+
+std::uint8_t to_byte(float v) {
+  return static_cast<std::uint8_t>(std::lround(std::clamp(v, 0.0f, 255.0f)));
+}
+
+// Fixed view for 3D: turn 30 degrees about the vertical (y) axis, then tilt 20 degrees so
+// the shape is seen a little from above. The camera looks along -z: larger z is nearer.
+Eigen::Matrix3d view_rotation() {
+  const double yaw = 30.0 * std::numbers::pi / 180.0;
+  const double pitch = 20.0 * std::numbers::pi / 180.0;
+  return (Eigen::AngleAxisd(pitch, Eigen::Vector3d::UnitX()) *
+          Eigen::AngleAxisd(-yaw, Eigen::Vector3d::UnitY()))
+      .toRotationMatrix();
+}
+
+void check_inputs(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F, const Eigen::VectorXd& s,
+                  int size) {
+  if (V.cols() != 2 && V.cols() != 3)
+    throw InvalidInput("render_scalar: V must have 2 or 3 columns, got " +
+                       std::to_string(V.cols()));
+  if (F.cols() != 3 && F.rows() > 0)
+    throw InvalidInput("render_scalar: F must have 3 columns, got " + std::to_string(F.cols()));
+  if (s.size() != V.rows())
+    throw InvalidInput("render_scalar: " + std::to_string(s.size()) + " values for " +
+                       std::to_string(V.rows()) + " vertices");
+  if (size < 1 || size > kMaxSize)
+    throw InvalidInput("render_scalar: size must be in [1, " + std::to_string(kMaxSize) +
+                       "], got " + std::to_string(size));
+  for (Eigen::Index f = 0; f < F.rows(); ++f)
+    for (int k = 0; k < 3; ++k)
+      if (F(f, k) < 0 || F(f, k) >= V.rows())
+        throw InvalidInput("render_scalar: triangle " + std::to_string(f) + " has vertex index " +
+                           std::to_string(F(f, k)) + " out of range");
+  if (!V.allFinite()) throw InvalidInput("render_scalar: V has non-finite coordinates");
+}
+
+Image blank_image(int width, int height) {
+  Image image;
+  image.width = width;
+  image.height = height;
+  image.rgb.assign(static_cast<std::size_t>(width) * height * 3, 255);
+  return image;
+}
+
+void put_pixel(Image& image, int x, int y, const std::uint8_t rgb[3]) {
+  if (x < 0 || y < 0 || x >= image.width || y >= image.height) return;
+  std::uint8_t* p = &image.rgb[(static_cast<std::size_t>(y) * image.width + x) * 3];
+  p[0] = rgb[0];
+  p[1] = rgb[1];
+  p[2] = rgb[2];
+}
+
+void fill_rect(Image& image, int x0, int y0, int w, int h, const std::uint8_t rgb[3]) {
+  for (int y = y0; y < y0 + h; ++y)
+    for (int x = x0; x < x0 + w; ++x) put_pixel(image, x, y, rgb);
+}
+
+// One-pixel outline just outside the rectangle (x0, y0, w, h).
+void frame_rect(Image& image, int x0, int y0, int w, int h, const std::uint8_t rgb[3]) {
+  fill_rect(image, x0 - 1, y0 - 1, w + 2, 1, rgb);
+  fill_rect(image, x0 - 1, y0 + h, w + 2, 1, rgb);
+  fill_rect(image, x0 - 1, y0, 1, h, rgb);
+  fill_rect(image, x0 + w, y0, 1, h, rgb);
+}
+
+constexpr int kGlyphAdvance = detail::kGlyphWidth + 1;  // one column of spacing
+
+int text_width(const std::string& text, int scale) {
+  return text.empty() ? 0 : (static_cast<int>(text.size()) * kGlyphAdvance - 1) * scale;
+}
+
+// Draws text with its top-left corner at (x, y), each font pixel a scale x scale block.
+void draw_text(Image& image, int x, int y, const std::string& text, int scale,
+               const std::uint8_t rgb[3]) {
+  for (char c : text) {
+    const std::uint8_t* rows = detail::glyph(c);
+    for (int r = 0; r < detail::kGlyphHeight; ++r)
+      for (int col = 0; col < detail::kGlyphWidth; ++col)
+        if (rows[r] & (0x10 >> col))
+          fill_rect(image, x + col * scale, y + r * scale, scale, scale, rgb);
+    x += kGlyphAdvance * scale;
+  }
+}
+
+// Shortens text to at most max_chars characters, marking the cut with "..".
+std::string fit_text(const std::string& text, int max_chars) {
+  if (static_cast<int>(text.size()) <= max_chars) return text;
+  if (max_chars <= 2) return text.substr(0, std::max(0, max_chars));
+  return text.substr(0, max_chars - 2) + "..";
+}
+
+void blit(Image& dst, const Image& src, int x0, int y0) {
+  for (int y = 0; y < src.height; ++y)
+    for (int x = 0; x < src.width; ++x)
+      put_pixel(dst, x0 + x, y0 + y, &src.rgb[(static_cast<std::size_t>(y) * src.width + x) * 3]);
+}
+
+void check_image(const Image& image, const char* what, std::size_t index) {
+  if (image.width < 0 || image.height < 0 ||
+      image.rgb.size() != static_cast<std::size_t>(image.width) * image.height * 3)
+    throw InvalidInput(std::string(what) + " " + std::to_string(index) +
+                       ": pixel buffer does not match its size");
+}
+
+}  // namespace
+
+void colormap(double t, std::uint8_t rgb[3]) {
+  const Rgb c = colormap_float(t);
+  for (int k = 0; k < 3; ++k) rgb[k] = to_byte(c[k]);
+}
+
+Image render_scalar(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F, const Eigen::VectorXd& s,
+                    int size) {
+  check_inputs(V, F, s, size);
+  const bool is_3d = V.cols() == 3;
+  const int ss = supersampling(size);
+  const int n = size * ss;  // samples per side
+
+  // View-space positions: 2D as is (z = 0), 3D rotated into the fixed view.
+  Eigen::MatrixXd P = Eigen::MatrixXd::Zero(V.rows(), 3);
+  if (is_3d)
+    P = V * view_rotation().transpose();
+  else
+    P.leftCols(2) = V;
+
+  // Fit the referenced vertices' bounding box into the tile, keeping the aspect ratio.
+  Eigen::Vector2d lo = Eigen::Vector2d::Constant(std::numeric_limits<double>::infinity());
+  Eigen::Vector2d hi = -lo;
+  for (Eigen::Index f = 0; f < F.rows(); ++f)
+    for (int k = 0; k < 3; ++k) {
+      lo = lo.cwiseMin(P.row(F(f, k)).head<2>().transpose());
+      hi = hi.cwiseMax(P.row(F(f, k)).head<2>().transpose());
+    }
+  Image image = blank_image(size, size);
+  if (F.rows() == 0) return image;
+  const double margin = std::max(1.0, kMarginFraction * size) * ss;
+  const double extent = (hi - lo).maxCoeff();
+  const double scale = extent > 0 ? std::max(1.0, n - 2.0 * margin) / extent : 1.0;
+  const Eigen::Vector2d centre = 0.5 * (lo + hi);
+  // Sample space: x right, y down, one unit per sample.
+  auto to_sample = [&](Eigen::Index v) {
+    return Eigen::Vector3d(0.5 * n + (P(v, 0) - centre.x()) * scale,
+                           0.5 * n - (P(v, 1) - centre.y()) * scale, P(v, 2));
+  };
+
+  // Smooth shading normals: area-weighted face normals summed at vertices (view space).
+  Eigen::MatrixXd N;
+  if (is_3d) {
+    N = Eigen::MatrixXd::Zero(V.rows(), 3);
+    for (Eigen::Index f = 0; f < F.rows(); ++f) {
+      const Eigen::Vector3d a = P.row(F(f, 0)), b = P.row(F(f, 1)), c = P.row(F(f, 2));
+      const Eigen::Vector3d fn = (b - a).cross(c - a);
+      for (int k = 0; k < 3; ++k) N.row(F(f, k)) += fn.transpose();
+    }
+  }
+  const Eigen::Vector3d light = Eigen::Vector3d(-0.3, 0.5, 1.0).normalized();
+
+  std::vector<float> samples(static_cast<std::size_t>(n) * n * 3, 255.0f);
+  std::vector<double> depth(is_3d ? static_cast<std::size_t>(n) * n : 0,
+                            -std::numeric_limits<double>::infinity());
+  const double line_half_width = kLineHalfWidth * ss;
+
+  for (Eigen::Index f = 0; f < F.rows(); ++f) {
+    const int ia = F(f, 0), ib = F(f, 1), ic = F(f, 2);
+    const Eigen::Vector3d a = to_sample(ia), b = to_sample(ib), c = to_sample(ic);
+    const double area2 = (b.x() - a.x()) * (c.y() - a.y()) - (b.y() - a.y()) * (c.x() - a.x());
+    if (!(std::abs(area2) > 1e-12)) continue;  // edge-on or degenerate: covers no samples
+
+    // s is linear on the triangle, so its screen-space gradient is constant: the distance
+    // in samples to the nearest level set is |s - level| / |grad s|.
+    const double dsb = s(ib) - s(ia), dsc = s(ic) - s(ia);
+    const double gx = (dsb * (c.y() - a.y()) - dsc * (b.y() - a.y())) / area2;
+    const double gy = (dsc * (b.x() - a.x()) - dsb * (c.x() - a.x())) / area2;
+    const double grad = std::hypot(gx, gy);
+
+    Eigen::Vector3d face_normal = Eigen::Vector3d::UnitZ();
+    double facing = 1.0;  // two-sided lighting: flip normals of faces seen from behind
+    if (is_3d) {
+      const Eigen::Vector3d pa = P.row(ia), pb = P.row(ib), pc = P.row(ic);
+      face_normal = (pb - pa).cross(pc - pa);
+      if (face_normal.z() < 0) facing = -1.0;
+      face_normal = facing * face_normal.normalized();
+    }
+
+    const int x0 = std::max(0, static_cast<int>(std::floor(std::min({a.x(), b.x(), c.x()}))));
+    const int x1 = std::min(n - 1, static_cast<int>(std::ceil(std::max({a.x(), b.x(), c.x()}))));
+    const int y0 = std::max(0, static_cast<int>(std::floor(std::min({a.y(), b.y(), c.y()}))));
+    const int y1 = std::min(n - 1, static_cast<int>(std::ceil(std::max({a.y(), b.y(), c.y()}))));
+    for (int y = y0; y <= y1; ++y) {
+      const double py = y + 0.5;
+      for (int x = x0; x <= x1; ++x) {
+        const double px = x + 0.5;
+        // Barycentric coordinates from edge functions; valid for either winding.
+        const double wa = ((c.x() - b.x()) * (py - b.y()) - (c.y() - b.y()) * (px - b.x())) / area2;
+        const double wb = ((a.x() - c.x()) * (py - c.y()) - (a.y() - c.y()) * (px - c.x())) / area2;
+        const double wc = 1.0 - wa - wb;
+        constexpr double eps = -1e-9;  // inclusive edges: no cracks between neighbours
+        if (wa < eps || wb < eps || wc < eps) continue;
+        const std::size_t k = static_cast<std::size_t>(y) * n + x;
+        if (is_3d) {
+          const double z = wa * a.z() + wb * b.z() + wc * c.z();
+          if (z <= depth[k]) continue;
+          depth[k] = z;
+        }
+        const double value = wa * s(ia) + wb * s(ib) + wc * s(ic);
+        Rgb colour = colormap_float(value);
+        float gain = 1.0f;
+        if (is_3d) {
+          Eigen::Vector3d normal =
+              facing * (wa * N.row(ia) + wb * N.row(ib) + wc * N.row(ic)).transpose();
+          // Fall back to the face normal where vertex normals disagree with the face
+          // (creases, inconsistently oriented meshes).
+          if (!(normal.dot(face_normal) > 0)) normal = face_normal;
+          const double lambert = std::max(0.0, normal.normalized().dot(light));
+          gain = static_cast<float>(kAmbient + (1.0 - kAmbient) * lambert);
+        }
+        if (std::isfinite(value) && grad > 0) {
+          const double level = std::round(value / kLevelStep);
+          // Interior levels only: 0 and 1 fill whole regions of typical weights.
+          if (level >= 1 && level <= std::round(1.0 / kLevelStep) - 1 &&
+              std::abs(value - level * kLevelStep) / grad < line_half_width)
+            gain *= kLineDarken;
+        }
+        for (int q = 0; q < 3; ++q) samples[k * 3 + q] = gain * colour[q];
+      }
+    }
+  }
+
+  // Box filter the samples down to pixels.
+  const float inv = 1.0f / static_cast<float>(ss * ss);
+  for (int y = 0; y < size; ++y)
+    for (int x = 0; x < size; ++x) {
+      float sum[3] = {0, 0, 0};
+      for (int dy = 0; dy < ss; ++dy)
+        for (int dx = 0; dx < ss; ++dx) {
+          const std::size_t k = (static_cast<std::size_t>(y * ss + dy) * n + (x * ss + dx)) * 3;
+          for (int q = 0; q < 3; ++q) sum[q] += samples[k + q];
+        }
+      std::uint8_t* p = &image.rgb[(static_cast<std::size_t>(y) * size + x) * 3];
+      for (int q = 0; q < 3; ++q) p[q] = to_byte(sum[q] * inv);
+    }
+  return image;
+}
+
+Image contact_sheet(const std::vector<Image>& tiles, const std::vector<std::string>& labels,
+                    int columns) {
+  if (tiles.empty()) throw InvalidInput("contact_sheet: no tiles");
+  if (columns < 1)
+    throw InvalidInput("contact_sheet: columns must be positive, got " + std::to_string(columns));
+  if (!labels.empty() && labels.size() != tiles.size())
+    throw InvalidInput("contact_sheet: " + std::to_string(labels.size()) + " labels for " +
+                       std::to_string(tiles.size()) + " tiles");
+  int cell_w = 1, cell_h = 1;
+  for (std::size_t i = 0; i < tiles.size(); ++i) {
+    check_image(tiles[i], "contact_sheet: tile", i);
+    cell_w = std::max(cell_w, tiles[i].width);
+    cell_h = std::max(cell_h, tiles[i].height);
+  }
+  const int count = static_cast<int>(tiles.size());
+  const int cols = std::min(columns, count);
+  const int rows = (count + cols - 1) / cols;
+  const int font = cell_w >= 200 ? 2 : 1;  // font pixel size
+  const int gap = 8;
+  const bool any_label =
+      std::any_of(labels.begin(), labels.end(), [](const std::string& l) { return !l.empty(); });
+  const int label_h = any_label ? detail::kGlyphHeight * font + 6 : 0;
+
+  const int width = cols * cell_w + (cols + 1) * gap;
+  // Legend: a colour bar for values 0..1 with ticks every 0.1 and numbers under it.
+  const int bar_w = std::max(1, std::min(width - 2 * gap, 256 * font));
+  const int bar_h = 6 * font + 4;
+  const int tick_h = 2 * font + 1;
+  const int legend_h = bar_h + tick_h + 2 + detail::kGlyphHeight * font + gap;
+  const int grid_h = rows * (cell_h + label_h) + (rows + 1) * gap;
+  Image sheet = blank_image(width, grid_h + legend_h);
+
+  const std::uint8_t frame[3] = {210, 210, 210};
+  const std::uint8_t ink[3] = {0, 0, 0};
+  for (int i = 0; i < count; ++i) {
+    const int cx = gap + (i % cols) * (cell_w + gap);
+    const int cy = gap + (i / cols) * (cell_h + label_h + gap);
+    const Image& tile = tiles[i];
+    const int tx = cx + (cell_w - tile.width) / 2, ty = cy + (cell_h - tile.height) / 2;
+    blit(sheet, tile, tx, ty);
+    frame_rect(sheet, cx, cy, cell_w, cell_h, frame);
+    if (!labels.empty() && !labels[i].empty()) {
+      const std::string text = fit_text(labels[i], (cell_w + font) / (kGlyphAdvance * font));
+      draw_text(sheet, cx + (cell_w - text_width(text, font)) / 2, cy + cell_h + 4, text, font,
+                ink);
+    }
+  }
+
+  const int bx = (width - bar_w) / 2, by = grid_h;
+  for (int x = 0; x < bar_w; ++x) {
+    std::uint8_t c[3];
+    colormap(bar_w > 1 ? static_cast<double>(x) / (bar_w - 1) : 0.0, c);
+    fill_rect(sheet, bx + x, by, 1, bar_h, c);
+  }
+  frame_rect(sheet, bx, by, bar_w, bar_h, frame);
+  for (int t = 0; t <= 10; ++t) {
+    const int x = bx + static_cast<int>(std::lround(t * (bar_w - 1) / 10.0));
+    fill_rect(sheet, x, by + bar_h + 1, 1, t % 5 == 0 ? tick_h : tick_h / 2 + 1, ink);
+  }
+  const int ty = by + bar_h + tick_h + 2;
+  const char* numbers[3] = {"0", "0.5", "1"};
+  for (int t = 0; t < 3; ++t) {
+    const int x = bx + static_cast<int>(std::lround(t * (bar_w - 1) / 2.0));
+    const int w = text_width(numbers[t], font);
+    draw_text(sheet, std::clamp(x - w / 2, 0, std::max(0, width - w)), ty, numbers[t], font, ink);
+  }
+  return sheet;
+}
+
+}  // namespace bbw

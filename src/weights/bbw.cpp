@@ -1,0 +1,333 @@
+// Bounded biharmonic weights: assemble Q = L M^-1 L, reduce to the free vertices, solve
+// the per-handle box QPs (or the coupled one), certify, normalise.
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <numeric>
+#include <sstream>
+#include <thread>
+
+#include "bbw/error.hpp"
+#include "bbw/fem.hpp"
+#include "bbw/qp.hpp"
+#include "bbw/weights.hpp"
+#include "qp/cholmod_factor.hpp"
+#include "weights/coupled.hpp"
+#include "weights/sparse_util.hpp"
+
+namespace bbw {
+
+namespace {
+using Clock = std::chrono::steady_clock;
+double seconds_since(Clock::time_point t0) {
+  return std::chrono::duration<double>(Clock::now() - t0).count();
+}
+
+SolveStatus worst(SolveStatus a, SolveStatus b) {
+  auto rank = [](SolveStatus s) {
+    switch (s) {
+      case SolveStatus::converged:
+        return 0;
+      case SolveStatus::max_iterations:
+        return 1;
+      case SolveStatus::numerical_failure:
+        return 2;
+      case SolveStatus::cancelled:
+        return 3;
+    }
+    return 3;
+  };
+  return rank(a) >= rank(b) ? a : b;
+}
+
+// Every connected component of the mesh must hold a constrained vertex, or Q is singular
+// on it and its weights are undefined; unused vertices are rejected for the same reason.
+void check_components(int nv, const Eigen::MatrixXi& T, const std::vector<char>& fixed) {
+  std::vector<int> parent(nv);
+  std::iota(parent.begin(), parent.end(), 0);
+  auto find = [&](int a) {
+    while (parent[a] != a) a = parent[a] = parent[parent[a]];
+    return a;
+  };
+  std::vector<char> used(nv, 0);
+  for (Eigen::Index t = 0; t < T.rows(); ++t)
+    for (Eigen::Index c = 0; c < T.cols(); ++c) {
+      used[T(t, c)] = 1;
+      const int a = find(T(t, 0)), b = find(T(t, c));
+      if (a != b) parent[a] = b;
+    }
+  for (int v = 0; v < nv; ++v)
+    if (!used[v])
+      throw InvalidInput("domain vertex " + std::to_string(v) +
+                         " is used by no element: its weights would be undefined (remove "
+                         "unreferenced vertices)");
+  std::vector<char> has_fixed(nv, 0);
+  for (int v = 0; v < nv; ++v)
+    if (fixed[v]) has_fixed[find(v)] = 1;
+  std::vector<int> size(nv, 0);
+  for (int v = 0; v < nv; ++v) ++size[find(v)];
+  int components = 0;
+  for (int v = 0; v < nv; ++v) components += find(v) == v;
+  for (int v = 0; v < nv; ++v) {
+    const int r = find(v);
+    if (!has_fixed[r])
+      throw InvalidInput("a connected component of the domain (" + std::to_string(size[r]) +
+                         " vertices, e.g. vertex " + std::to_string(v) + "; " +
+                         std::to_string(components) +
+                         " components in all) touches no handle: its weights would be undefined");
+  }
+}
+
+// Runs `work` on a worker thread while this thread reports progress every 50 ms.
+template <class Work>
+void with_progress(const ProgressFn& progress, std::atomic<int>& done, int total,
+                   std::atomic<bool>& cancel, const char* stage, Work&& work) {
+  if (!progress) {
+    work();
+    return;
+  }
+  std::exception_ptr error;
+  std::atomic<bool> finished{false};
+  std::thread t([&] {
+    try {
+      work();
+    } catch (...) {
+      error = std::current_exception();
+    }
+    finished = true;
+  });
+  while (!finished) {
+    if (!progress(total > 0 ? static_cast<double>(done) / total : 0.0, stage)) cancel = true;
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+  t.join();
+  if (error) std::rethrow_exception(error);
+  if (!progress(1.0, stage)) cancel = true;
+}
+
+}  // namespace
+
+const char* to_string(Normalize n) {
+  switch (n) {
+    case Normalize::divide:
+      return "divide";
+    case Normalize::none:
+      return "none";
+    case Normalize::constraint:
+      return "constraint";
+  }
+  return "?";
+}
+
+Normalize parse_normalize(const std::string& s) {
+  if (s == "divide") return Normalize::divide;
+  if (s == "none") return Normalize::none;
+  if (s == "constraint") return Normalize::constraint;
+  throw Error("unknown normalisation '" + s + "' (expected divide, none or constraint)");
+}
+
+const char* to_string(SolveStatus s) {
+  switch (s) {
+    case SolveStatus::converged:
+      return "converged";
+    case SolveStatus::max_iterations:
+      return "max_iterations";
+    case SolveStatus::numerical_failure:
+      return "numerical_failure";
+    case SolveStatus::cancelled:
+      return "cancelled";
+  }
+  return "?";
+}
+
+bool BbwOptions::is_valid(std::string* why) const {
+  auto fail = [&](const std::string& w) {
+    if (why) *why = w;
+    return false;
+  };
+  if (!(tol > 0.0) || !std::isfinite(tol)) return fail("tol must be a positive number");
+  if (max_iter < 1) return fail("max_iter must be at least 1");
+  if (threads < 0) return fail("threads must be >= 0 (0: all hardware threads)");
+  return true;
+}
+
+std::string BbwResult::brief_report() const {
+  int iters = 0, failed = 0;
+  for (const auto& h : handles) {
+    iters = std::max(iters, h.iterations);
+    failed += h.status != SolveStatus::converged;
+  }
+  std::ostringstream os;
+  os.precision(2);
+  os << to_string(status) << ": " << W.cols() << " weights on " << W.rows() << " vertices, max KKT "
+     << std::scientific << kkt << std::defaultfloat << ", max " << iters << " iterations";
+  if (failed) os << ", " << failed << " not converged";
+  os.precision(3);
+  os << ", " << timings.total << " s";
+  return os.str();
+}
+
+double kkt_residual(const Eigen::SparseMatrix<double>& Q, const Eigen::VectorXd& w,
+                    const std::vector<char>& fixed) {
+  const Eigen::VectorXd g = Q * w;
+  double num = 0.0, den = 0.0;
+  for (Eigen::Index i = 0; i < w.size(); ++i) {
+    if (fixed[i]) {
+      den = std::max(den, std::abs(g[i]));
+      continue;
+    }
+    double v = g[i];
+    if (w[i] <= 0.0)
+      v = std::min(v, 0.0);
+    else if (w[i] >= 1.0)
+      v = std::max(v, 0.0);
+    num = std::max(num, std::abs(v));
+  }
+  return den > 0.0 ? num / den : num;
+}
+
+namespace {
+struct Prepared {
+  Eigen::SparseMatrix<double> Q;
+  std::vector<int> free_ids, fixed_ids;
+  std::vector<char> fixed;
+  detail::Blocks blocks;
+  double seconds_assemble = 0.0;
+};
+
+// Checks the inputs and assembles Q and its free / fixed blocks.
+Prepared prepare(const Eigen::MatrixXd& V, const Eigen::MatrixXi& T, const Eigen::VectorXi& b,
+                 const Eigen::MatrixXd& bc) {
+  const int nv = static_cast<int>(V.rows()), dim = static_cast<int>(V.cols());
+  if (dim != 2 && dim != 3) throw InvalidInput("bbw: V must have 2 or 3 columns");
+  if (T.cols() != dim + 1)
+    throw InvalidInput("bbw: T must have " + std::to_string(dim + 1) + " columns in " +
+                       std::to_string(dim) + "D");
+  if (T.size() && (T.minCoeff() < 0 || T.maxCoeff() >= nv))
+    throw InvalidInput("bbw: T references a vertex out of range");
+  if (bc.rows() != b.size())
+    throw InvalidInput("bbw: bc has " + std::to_string(bc.rows()) + " rows for " +
+                       std::to_string(b.size()) + " constrained vertices");
+  if (bc.cols() < 1) throw InvalidInput("bbw: no handles (bc has no columns)");
+  if (!bc.allFinite()) throw InvalidInput("bbw: bc has a non-finite value");
+  Prepared p;
+  p.fixed.assign(nv, 0);
+  for (Eigen::Index k = 0; k < b.size(); ++k) {
+    if (b[k] < 0 || b[k] >= nv)
+      throw InvalidInput("bbw: constrained vertex " + std::to_string(b[k]) + " out of range");
+    if (p.fixed[b[k]])
+      throw InvalidInput("bbw: vertex " + std::to_string(b[k]) + " is constrained twice in b");
+    p.fixed[b[k]] = 1;
+  }
+  check_components(nv, T, p.fixed);
+  const auto t0 = Clock::now();
+  p.Q = bilaplacian(cotmatrix(V, T), massmatrix(V, T));
+  p.fixed_ids.assign(b.data(), b.data() + b.size());
+  for (int v = 0; v < nv; ++v)
+    if (!p.fixed[v]) p.free_ids.push_back(v);
+  p.blocks = detail::split_blocks(p.Q, p.free_ids, p.fixed_ids);
+  p.seconds_assemble = seconds_since(t0);
+  return p;
+}
+}  // namespace
+
+UnconstrainedResult biharmonic_unconstrained(const Eigen::MatrixXd& V, const Eigen::MatrixXi& T,
+                                             const Eigen::VectorXi& b, const Eigen::MatrixXd& bc,
+                                             int threads) {
+  const Prepared p = prepare(V, T, b, bc);
+  UnconstrainedResult res;
+  res.seconds_assemble = p.seconds_assemble;
+  res.threads = threads > 0 ? threads : std::max(1u, std::thread::hardware_concurrency());
+  const int old = detail::set_blas_threads(res.threads);
+  const auto t0 = Clock::now();
+  const Eigen::MatrixXd X = solve_unconstrained(p.blocks.Qff, -(p.blocks.Qfb * bc));
+  res.seconds_solve = seconds_since(t0);
+  if (old > 0) detail::set_blas_threads(old);
+  res.W.resize(V.rows(), bc.cols());
+  for (Eigen::Index q = 0; q < b.size(); ++q) res.W.row(b[q]) = bc.row(q);
+  for (size_t q = 0; q < p.free_ids.size(); ++q) res.W.row(p.free_ids[q]) = X.row(q);
+  return res;
+}
+
+BbwResult bbw(const Eigen::MatrixXd& V, const Eigen::MatrixXi& T, const Eigen::VectorXi& b,
+              const Eigen::MatrixXd& bc, const BbwOptions& opt) {
+  const auto t_start = Clock::now();
+  std::string why;
+  if (!opt.is_valid(&why)) throw InvalidInput("bbw options: " + why);
+  const Prepared p = prepare(V, T, b, bc);
+  const int nv = static_cast<int>(V.rows());
+  const Eigen::SparseMatrix<double>& Q = p.Q;
+  const detail::Blocks& blocks = p.blocks;
+  const std::vector<int>&free_ids = p.free_ids, &fixed_ids = p.fixed_ids;
+  const std::vector<char>& fixed = p.fixed;
+  BbwResult res;
+  res.timings.assemble = p.seconds_assemble;
+  const int k = static_cast<int>(bc.cols());
+  auto t0 = Clock::now();
+
+  std::atomic<bool> cancel{false};
+  std::atomic<int> done{0};
+  res.W.resize(nv, k);
+  for (Eigen::Index q = 0; q < b.size(); ++q) res.W.row(b[q]) = bc.row(q);
+
+  if (opt.normalize == Normalize::constraint) {
+    detail::CoupledResult cr;
+    with_progress(opt.progress, done, 1, cancel, "coupled QP", [&] {
+      cr = detail::solve_coupled(Q, blocks, free_ids, fixed_ids, bc, opt, cancel);
+    });
+    for (size_t q = 0; q < free_ids.size(); ++q) res.W.row(free_ids[q]) = cr.X.row(q);
+    res.handles = {cr.report};
+    res.status = cr.report.status;
+    res.kkt = cr.report.kkt;
+    res.threads = cr.threads;
+    res.timings.analyse = cr.seconds_analyse;
+  } else {
+    BoxQpOptions qo;
+    qo.tol = opt.tol;
+    qo.max_iter = opt.max_iter;
+    qo.threads = opt.threads;
+    qo.admm_iterations = opt.admm_iterations;
+    qo.admm_rho_scale =
+        opt.admm_rho_scale > 0.0 ? opt.admm_rho_scale : (V.cols() == 2 ? 3e-4 : 3e-3);
+    qo.cancel = &cancel;
+    qo.columns_done = &done;
+    KktScale scale{blocks.Qbf, blocks.Qbb * bc};
+    const Eigen::MatrixXd R = -(blocks.Qfb * bc);
+    BoxQpResult qr;
+    with_progress(opt.progress, done, k, cancel, "weights",
+                  [&] { qr = solve_box_qp(blocks.Qff, R, scale, qo); });
+    for (size_t q = 0; q < free_ids.size(); ++q) res.W.row(free_ids[q]) = qr.X.row(q);
+    res.handles = qr.columns;
+    res.threads = qr.threads;
+    res.timings.analyse = qr.seconds_analyse;
+    // Certify on the assembled weights with the definition's formula (independent of the
+    // solver's internal bookkeeping).
+    for (int j = 0; j < k; ++j) {
+      res.handles[j].kkt = kkt_residual(Q, res.W.col(j), fixed);
+      SolveStatus s = res.handles[j].status;
+      if (s == SolveStatus::converged && res.handles[j].kkt > opt.tol)
+        s = SolveStatus::max_iterations;
+      res.handles[j].status = s;
+      res.status = worst(res.status, s);
+      res.kkt = std::max(res.kkt, res.handles[j].kkt);
+    }
+    if (opt.normalize == Normalize::divide) {
+      for (int v = 0; v < nv; ++v) {
+        const double s = res.W.row(v).sum();
+        if (!(s > 0.0)) {
+          res.status = worst(res.status, SolveStatus::numerical_failure);
+          continue;
+        }
+        res.W.row(v) /= s;
+      }
+    }
+  }
+  res.timings.solve = seconds_since(t0) - res.timings.analyse;
+  if (cancel) res.status = worst(res.status, SolveStatus::cancelled);
+  for (int v = 0; v < nv; ++v)
+    res.partition_error = std::max(res.partition_error, std::abs(res.W.row(v).sum() - 1.0));
+  res.timings.total = seconds_since(t_start);
+  return res;
+}
+
+}  // namespace bbw

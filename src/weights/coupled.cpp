@@ -1,0 +1,255 @@
+// The coupled QP with partition of unity imposed. Primal-dual active set over all
+// (vertex, handle) pairs, started from the independently solved, normalised weights.
+// Each iteration solves the equality-constrained QP exactly on the current free sets:
+//   A_j x_j = r_j + mu  on F_j (x_j = 0 elsewhere),   sum_j x_j = 1,
+// through the Schur complement in the multiplier mu, S = sum_j E_j A_{F_j}^-1 E_j^T,
+// by conjugate gradients preconditioned with D^-1/2 A D^-1/2 (exactly S^-1 when no bound
+// is active, D = number of free handles per vertex).
+#include "weights/coupled.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <memory>
+#include <thread>
+#include <unordered_set>
+
+#include "bbw/error.hpp"
+#include "bbw/qp.hpp"
+#include "qp/cholmod_factor.hpp"
+
+namespace bbw {
+
+double kkt_residual_coupled(const Eigen::SparseMatrix<double>& Q, const Eigen::MatrixXd& W,
+                            const std::vector<char>& fixed) {
+  const Eigen::MatrixXd G = Q * W;
+  double num = 0.0, den = 0.0;
+  for (Eigen::Index i = 0; i < W.rows(); ++i) {
+    if (fixed[i]) {
+      den = std::max(den, G.row(i).cwiseAbs().maxCoeff());
+      continue;
+    }
+    // Multiplier of the sum: least-squares fit over the handles with w > 0.
+    double mu = 0.0;
+    int cnt = 0;
+    for (Eigen::Index j = 0; j < W.cols(); ++j)
+      if (W(i, j) > 0.0) {
+        mu += G(i, j);
+        ++cnt;
+      }
+    mu = cnt ? mu / cnt : G.row(i).minCoeff();
+    for (Eigen::Index j = 0; j < W.cols(); ++j) {
+      const double d = G(i, j) - mu;  // = multiplier of w_ij >= 0
+      num = std::max(num, W(i, j) > 0.0 ? std::abs(d) : std::max(-d, 0.0));
+    }
+  }
+  return den > 0.0 ? num / den : num;
+}
+
+namespace detail {
+
+namespace {
+using Clock = std::chrono::steady_clock;
+
+template <class F>
+void parallel_for(int k, int threads, F&& f) {
+  std::atomic<int> next{0};
+  auto work = [&] {
+    for (int j = next++; j < k; j = next++) f(j);
+  };
+  if (threads <= 1 || k <= 1) {
+    work();
+    return;
+  }
+  std::vector<std::thread> pool;
+  for (int t = 0; t < threads; ++t) pool.emplace_back(work);
+  for (auto& t : pool) t.join();
+}
+
+std::uint64_t hash_active(const std::vector<std::vector<char>>& act) {
+  std::uint64_t h = 1469598103934665603ull;
+  for (const auto& a : act)
+    for (char c : a) h = (h ^ static_cast<unsigned char>(c)) * 1099511628211ull;
+  return h;
+}
+}  // namespace
+
+CoupledResult solve_coupled(const Eigen::SparseMatrix<double>& Q, const Blocks& blocks,
+                            const std::vector<int>& free_ids, const std::vector<int>& fixed_ids,
+                            const Eigen::MatrixXd& bc, const BbwOptions& opt,
+                            std::atomic<bool>& cancel) {
+  const auto t0 = Clock::now();
+  const Eigen::SparseMatrix<double>& A = blocks.Qff;
+  const int n = static_cast<int>(A.rows()), m = static_cast<int>(bc.cols());
+  const int nv = static_cast<int>(Q.rows());
+  CoupledResult res;
+  res.report.status = SolveStatus::max_iterations;
+  std::vector<char> fixed(nv, 0);
+  for (int v : fixed_ids) fixed[v] = 1;
+  auto assemble = [&](const Eigen::MatrixXd& X) {
+    Eigen::MatrixXd W(nv, m);
+    for (size_t q = 0; q < fixed_ids.size(); ++q) W.row(fixed_ids[q]) = bc.row(q);
+    for (size_t q = 0; q < free_ids.size(); ++q) W.row(free_ids[q]) = X.row(q);
+    return W;
+  };
+  const Eigen::MatrixXd R = -(blocks.Qfb * bc);
+
+  // Start: the independent solutions, normalised (the paper's weights, close to these).
+  BoxQpOptions qo;
+  qo.tol = opt.tol;
+  qo.max_iter = opt.max_iter;
+  qo.threads = opt.threads;
+  qo.cancel = &cancel;
+  const BoxQpResult start = solve_box_qp(A, R, KktScale{blocks.Qbf, blocks.Qbb * bc}, qo);
+  res.threads = start.threads;
+  res.seconds_analyse = start.seconds_analyse;
+  Eigen::MatrixXd X = start.X;
+  for (int i = 0; i < n; ++i) {
+    const double s = X.row(i).sum();
+    if (s > 0.0) X.row(i) /= s;
+  }
+  std::vector<std::vector<char>> active(m, std::vector<char>(n, 0));
+  for (int j = 0; j < m; ++j)
+    for (int i = 0; i < n; ++i) active[j][i] = X(i, j) <= 0.0;
+
+  const std::vector<int> perm = fill_reducing_ordering(A);
+  std::vector<int> pos(n);
+  for (int q = 0; q < n; ++q) pos[perm[q]] = q;
+  const int threads = res.threads;
+  const int old_blas = threads > 1 ? set_blas_threads(1) : 0;
+  std::vector<std::unique_ptr<CholmodFactor>> factor(m);
+  std::vector<std::vector<int>> F(m);  // free rows of each handle, in pivot order
+  std::vector<std::vector<int>> scratch(m, std::vector<int>(n, -1));
+  Eigen::VectorXd mu = Eigen::VectorXd::Zero(n);
+  std::unordered_set<std::uint64_t> seen;
+  int change_limit = n * m;
+  double best_kkt = INFINITY;
+  Eigen::MatrixXd best = X;
+
+  for (int it = 1; it <= opt.max_iter && !cancel; ++it) {
+    res.report.iterations = it;
+    // Every vertex keeps at least one free handle (the largest), or sum = 1 is infeasible.
+    for (int i = 0; i < n; ++i) {
+      bool any = false;
+      for (int j = 0; j < m && !any; ++j) any = !active[j][i];
+      if (!any) {
+        int jbest = 0;
+        for (int j = 1; j < m; ++j)
+          if (X(i, j) > X(i, jbest)) jbest = j;
+        active[jbest][i] = 0;
+      }
+    }
+    Eigen::VectorXd D = Eigen::VectorXd::Zero(n);
+    for (int j = 0; j < m; ++j)
+      for (int i = 0; i < n; ++i) D[i] += !active[j][i];
+    std::atomic<bool> failed{false};
+    parallel_for(m, threads, [&](int j) {
+      F[j].clear();
+      for (int i = 0; i < n; ++i)
+        if (!active[j][i]) F[j].push_back(i);
+      std::sort(F[j].begin(), F[j].end(), [&](int a, int b) { return pos[a] < pos[b]; });
+      if (!factor[j]) factor[j] = std::make_unique<CholmodFactor>();
+      if (!factor[j]->factorize(principal_submatrix(A, F[j], scratch[j]))) failed = true;
+    });
+    if (failed) {
+      res.report.status = SolveStatus::numerical_failure;
+      break;
+    }
+    // Y = sum_j E_j A_Fj^-1 E_j^T Z, column by column of Z (handles in parallel).
+    auto apply = [&](const Eigen::VectorXd& z, Eigen::MatrixXd& per_handle) {
+      per_handle.setZero(n, m);
+      parallel_for(m, threads, [&](int j) {
+        Eigen::MatrixXd rhs(F[j].size(), 1);
+        for (size_t q = 0; q < F[j].size(); ++q) rhs(q, 0) = z[F[j][q]];
+        factor[j]->solve(rhs);
+        for (size_t q = 0; q < F[j].size(); ++q) per_handle(F[j][q], j) = rhs(q, 0);
+      });
+    };
+    Eigen::MatrixXd Y(n, m);
+    {
+      Y.setZero();
+      parallel_for(m, threads, [&](int j) {
+        Eigen::MatrixXd rhs(F[j].size(), 1);
+        for (size_t q = 0; q < F[j].size(); ++q) rhs(q, 0) = R(F[j][q], j);
+        factor[j]->solve(rhs);
+        for (size_t q = 0; q < F[j].size(); ++q) Y(F[j][q], j) = rhs(q, 0);
+      });
+    }
+    const Eigen::VectorXd c = Eigen::VectorXd::Ones(n) - Y.rowwise().sum();
+    // PCG on S mu = c, warm-started from the previous multiplier.
+    const Eigen::VectorXd Dis = D.cwiseInverse().cwiseSqrt();
+    auto precond = [&](const Eigen::VectorXd& q) -> Eigen::VectorXd {
+      return Dis.cwiseProduct(A * Dis.cwiseProduct(q));
+    };
+    Eigen::MatrixXd tmp;
+    auto S = [&](const Eigen::VectorXd& z) -> Eigen::VectorXd {
+      apply(z, tmp);
+      return tmp.rowwise().sum();
+    };
+    Eigen::VectorXd rvec = c - S(mu);
+    Eigen::VectorXd zvec = precond(rvec), p = zvec;
+    double rz = rvec.dot(zvec);
+    const double cnorm = std::max(c.norm(), 1e-300);
+    for (int cg = 0; cg < 2000 && rvec.norm() > 1e-14 * cnorm && !cancel; ++cg) {
+      const Eigen::VectorXd Sp = S(p);
+      const double alpha = rz / p.dot(Sp);
+      mu += alpha * p;
+      rvec -= alpha * Sp;
+      zvec = precond(rvec);
+      const double rz_new = rvec.dot(zvec);
+      p = zvec + (rz_new / rz) * p;
+      rz = rz_new;
+    }
+    Eigen::MatrixXd Xmu;
+    apply(mu, Xmu);
+    X = Y + Xmu;
+    // Certificate on the feasible point: clipped at 0, rows renormalised.
+    Eigen::MatrixXd Xc = X.cwiseMax(0.0);
+    for (int i = 0; i < n; ++i) Xc.row(i) /= Xc.row(i).sum();
+    Xc = Xc.cwiseMin(1.0);
+    const double kkt = kkt_residual_coupled(Q, assemble(Xc), fixed);
+    if (kkt < best_kkt) {
+      best_kkt = kkt;
+      best = Xc;
+    }
+    if (kkt <= opt.tol) {
+      res.report.status = SolveStatus::converged;
+      break;
+    }
+    // Active-set update: the multiplier of x_ij >= 0 is g_ij - mu_i.
+    const Eigen::MatrixXd G = A * X - R;
+    struct Change {
+      int i, j;
+      double violation;
+    };
+    std::vector<Change> changes;
+    for (int j = 0; j < m; ++j)
+      for (int i = 0; i < n; ++i) {
+        if (!active[j][i] && X(i, j) < 0.0) changes.push_back({i, j, -X(i, j) * A.coeff(i, i)});
+        if (active[j][i] && G(i, j) - mu[i] < 0.0) changes.push_back({i, j, mu[i] - G(i, j)});
+      }
+    if (changes.empty()) break;
+    if (static_cast<int>(changes.size()) > change_limit) {
+      std::nth_element(changes.begin(), changes.begin() + change_limit, changes.end(),
+                       [](const Change& a, const Change& b) { return a.violation > b.violation; });
+      changes.resize(change_limit);
+    }
+    for (const Change& ch : changes) active[ch.j][ch.i] = !active[ch.j][ch.i];
+    if (!seen.insert(hash_active(active)).second)
+      change_limit = std::max(1, std::min(change_limit, static_cast<int>(changes.size())) / 2);
+  }
+  if (old_blas > 0) set_blas_threads(old_blas);
+  if (cancel) res.report.status = SolveStatus::cancelled;
+  res.X = best;
+  res.report.kkt = best_kkt;
+  for (int j = 0; j < m; ++j)
+    for (int i = 0; i < n; ++i) {
+      res.report.at_lower += best(i, j) == 0.0;
+      res.report.at_upper += best(i, j) == 1.0;
+    }
+  res.report.seconds = std::chrono::duration<double>(Clock::now() - t0).count();
+  return res;
+}
+
+}  // namespace detail
+}  // namespace bbw

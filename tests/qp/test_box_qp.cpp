@@ -1,0 +1,125 @@
+// The box-QP solver against an independent method on small problems, its statuses, and
+// agreement between its paths (threads, warm starts).
+#include <gtest/gtest.h>
+
+#include <Eigen/SparseCholesky>
+#include <random>
+
+#include "bbw/qp.hpp"
+
+namespace {
+
+using SpMat = Eigen::SparseMatrix<double>;
+
+// A 1D bilaplacian-like SPD matrix: (D^T D)^2 + eps I on a chain of n nodes.
+SpMat chain_bilaplacian(int n, double eps) {
+  std::vector<Eigen::Triplet<double>> t;
+  for (int i = 0; i < n; ++i) {
+    t.emplace_back(i, i, 2.0);
+    if (i > 0) t.emplace_back(i, i - 1, -1.0);
+    if (i + 1 < n) t.emplace_back(i, i + 1, -1.0);
+  }
+  SpMat L(n, n);
+  L.setFromTriplets(t.begin(), t.end());
+  SpMat Q = L * L;
+  SpMat I(n, n);
+  I.setIdentity();
+  Q += eps * I;
+  return Q;
+}
+
+// Projected Gauss-Seidel run to a fixed point: slow, simple and independent.
+Eigen::VectorXd projected_gauss_seidel(const SpMat& A, const Eigen::VectorXd& r) {
+  const Eigen::MatrixXd D = Eigen::MatrixXd(A);
+  Eigen::VectorXd x = Eigen::VectorXd::Zero(r.size());
+  for (int sweep = 0; sweep < 200000; ++sweep) {
+    double change = 0.0;
+    for (int i = 0; i < x.size(); ++i) {
+      const double gi = D.row(i).dot(x) - r[i];
+      const double xi = std::clamp(x[i] - gi / D(i, i), 0.0, 1.0);
+      change = std::max(change, std::abs(xi - x[i]));
+      x[i] = xi;
+    }
+    if (change < 1e-15) break;
+  }
+  return x;
+}
+
+TEST(BoxQp, MatchesProjectedGaussSeidelOnChain) {
+  const int n = 40;
+  const SpMat A = chain_bilaplacian(n, 1e-2);
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  Eigen::MatrixXd R(n, 3);
+  for (int i = 0; i < R.size(); ++i) R.data()[i] = u(rng);
+  R.col(2) *= 0.01;  // mostly inside the box
+  bbw::BoxQpOptions opt;
+  opt.tol = 1e-12;
+  opt.admm_iterations = 0;
+  const bbw::BoxQpResult res = bbw::solve_box_qp(A, R, {}, opt);
+  for (int j = 0; j < R.cols(); ++j) {
+    SCOPED_TRACE(j);
+    EXPECT_EQ(res.columns[j].status, bbw::SolveStatus::converged);
+    EXPECT_LE(res.columns[j].kkt, 1e-12);
+    const Eigen::VectorXd ref = projected_gauss_seidel(A, R.col(j));
+    EXPECT_LT((res.X.col(j) - ref).cwiseAbs().maxCoeff(), 1e-8);
+    EXPECT_GE(res.X.col(j).minCoeff(), 0.0);
+    EXPECT_LE(res.X.col(j).maxCoeff(), 1.0);
+    EXPECT_LE(bbw::projected_gradient_norm(A, res.X.col(j), R.col(j)), 1e-10);
+  }
+  // The constrained columns really touch the bounds (the test is not vacuous).
+  EXPECT_GT(res.columns[0].at_lower + res.columns[0].at_upper, 0);
+}
+
+TEST(BoxQp, UnconstrainedMatchesEigenCholesky) {
+  const SpMat A = chain_bilaplacian(50, 1e-3);
+  const Eigen::MatrixXd R = Eigen::MatrixXd::Random(50, 4);
+  Eigen::SimplicialLDLT<SpMat> ldlt(A);
+  const Eigen::MatrixXd ref = ldlt.solve(R);
+  const Eigen::MatrixXd X = bbw::solve_unconstrained(A, R);
+  EXPECT_LT((X - ref).cwiseAbs().maxCoeff(), 1e-9 * ref.cwiseAbs().maxCoeff());
+}
+
+TEST(BoxQp, ThreadsAndWarmStartsAgree) {
+  const int n = 60;
+  const SpMat A = chain_bilaplacian(n, 1e-2);
+  const Eigen::MatrixXd R = 3.0 * Eigen::MatrixXd::Random(n, 5);
+  bbw::BoxQpOptions a;
+  a.tol = 1e-12;
+  a.threads = 1;
+  a.admm_iterations = 0;
+  bbw::BoxQpOptions b = a;
+  b.threads = 2;
+  b.admm_iterations = 30;
+  b.admm_rho_scale = 1e-2;
+  const auto ra = bbw::solve_box_qp(A, R, {}, a);
+  const auto rb = bbw::solve_box_qp(A, R, {}, b);
+  EXPECT_LT((ra.X - rb.X).cwiseAbs().maxCoeff(), 1e-9);
+  for (const auto& c : rb.columns) EXPECT_EQ(c.status, bbw::SolveStatus::converged);
+}
+
+TEST(BoxQp, ReportsMaxIterationsAndCancel) {
+  const int n = 200;
+  const SpMat A = chain_bilaplacian(n, 1e-6);
+  Eigen::MatrixXd R = Eigen::MatrixXd::Zero(n, 1);
+  for (int i = 0; i < n; ++i) R(i, 0) = std::sin(0.3 * i) * 1e-3;
+  bbw::BoxQpOptions opt;
+  opt.max_iter = 1;
+  opt.admm_iterations = 0;
+  opt.tol = 1e-14;
+  const auto r1 = bbw::solve_box_qp(A, R, {}, opt);
+  EXPECT_EQ(r1.columns[0].status, bbw::SolveStatus::max_iterations);
+  EXPECT_GT(r1.columns[0].kkt, opt.tol);
+  std::atomic<bool> cancel{true};
+  opt.max_iter = 100;
+  opt.cancel = &cancel;
+  const auto r2 = bbw::solve_box_qp(A, R, {}, opt);
+  EXPECT_EQ(r2.columns[0].status, bbw::SolveStatus::cancelled);
+}
+
+TEST(BoxQp, RejectsInconsistentSizes) {
+  const SpMat A = chain_bilaplacian(10, 1.0);
+  EXPECT_THROW((void)bbw::solve_box_qp(A, Eigen::MatrixXd::Zero(9, 1), {}, {}), std::exception);
+}
+
+}  // namespace

@@ -1,0 +1,263 @@
+// Weight invariants, certificates, the three normalisations, scale invariance, 2D vs 3D,
+// errors, and regressions on real meshes (Heavy*: Release only).
+#include <gtest/gtest.h>
+
+#include <filesystem>
+
+#include "bbw/boundary_conditions.hpp"
+#include "bbw/error.hpp"
+#include "bbw/examples.hpp"
+#include "bbw/fem.hpp"
+#include "bbw/io.hpp"
+#include "bbw/mesh.hpp"
+#include "bbw/weights.hpp"
+
+namespace {
+
+using bbw::Normalize;
+
+struct Solved {
+  bbw::Example ex;
+  bbw::BoundaryConditions bc;
+  bbw::BbwResult res;
+};
+
+Solved solve_example(const std::string& name, Normalize n, int refine = 1) {
+  Solved s{bbw::make_example(name, refine), {}, {}};
+  s.bc = bbw::boundary_conditions(s.ex.V, s.ex.T, s.ex.H);
+  bbw::BbwOptions opt;
+  opt.normalize = n;
+  s.res = bbw::bbw(s.ex.V, s.ex.T, s.bc.b, s.bc.bc, opt);
+  return s;
+}
+
+std::vector<char> fixed_mask(int nv, const Eigen::VectorXi& b) {
+  std::vector<char> f(nv, 0);
+  for (Eigen::Index i = 0; i < b.size(); ++i) f[b[i]] = 1;
+  return f;
+}
+
+// Bounds, interpolation, certificates: what every raw solution must satisfy.
+void expect_certified(const Solved& s, double tol = 1e-8) {
+  const auto& W = s.res.W;
+  ASSERT_EQ(W.rows(), s.ex.V.rows());
+  ASSERT_EQ(W.cols(), s.ex.H.num_weights());
+  EXPECT_TRUE(s.res.ok()) << s.res.brief_report();
+  EXPECT_GE(W.minCoeff(), -1e-12);
+  EXPECT_LE(W.maxCoeff(), 1.0 + 1e-12);
+  for (Eigen::Index q = 0; q < s.bc.b.size(); ++q)
+    for (Eigen::Index j = 0; j < W.cols(); ++j)
+      EXPECT_EQ(W(s.bc.b[q], j), s.bc.bc(q, j)) << "vertex " << s.bc.b[q] << " weight " << j;
+  const Eigen::SparseMatrix<double> Q =
+      bbw::bilaplacian(bbw::cotmatrix(s.ex.V, s.ex.T), bbw::massmatrix(s.ex.V, s.ex.T));
+  const auto fixed = fixed_mask(static_cast<int>(W.rows()), s.bc.b);
+  for (Eigen::Index j = 0; j < W.cols(); ++j) {
+    EXPECT_LE(bbw::kkt_residual(Q, W.col(j), fixed), tol) << "weight " << j;
+    EXPECT_LE(s.res.handles[j].kkt, tol);
+  }
+}
+
+TEST(Bbw, RawWeightsAreCertifiedOnTheBar) {
+  const Solved s = solve_example("bar", Normalize::none);
+  expect_certified(s);
+  // The bounds are active somewhere (otherwise this would test unconstrained solves).
+  int at_lower = 0;
+  for (const auto& h : s.res.handles) at_lower += h.at_lower;
+  EXPECT_GT(at_lower, 0);
+}
+
+TEST(Bbw, DivideGivesPartitionOfUnity) {
+  const Solved s = solve_example("gingerbread", Normalize::divide);
+  ASSERT_TRUE(s.res.ok()) << s.res.brief_report();
+  EXPECT_LE(s.res.partition_error, 1e-12);
+  EXPECT_GE(s.res.W.minCoeff(), 0.0);
+  EXPECT_LE(s.res.W.maxCoeff(), 1.0 + 1e-12);
+  for (Eigen::Index i = 0; i < s.res.W.rows(); ++i)
+    ASSERT_NEAR(s.res.W.row(i).sum(), 1.0, 1e-12) << "vertex " << i;
+}
+
+TEST(Bbw, RawWeightsAreCertifiedOnTheGingerbread) {
+  const Solved s = solve_example("gingerbread", Normalize::none);
+  expect_certified(s);
+}
+
+TEST(Bbw, ShapeAwareLegsDoNotShareInfluence) {
+  // The two shins are close in space but far apart along the shape: the left shin's
+  // weight at the right ankle must be tiny compared to its value nearby.
+  const Solved s = solve_example("gingerbread", Normalize::divide);
+  ASSERT_TRUE(s.res.ok());
+  const auto& H = s.ex.H;
+  int left_shin = -1, right_shin = -1;
+  for (int j = 0; j < H.num_weights(); ++j) {
+    if (H.names[j] == "left shin") left_shin = j;
+    if (H.names[j] == "right shin") right_shin = j;
+  }
+  ASSERT_GE(left_shin, 0);
+  ASSERT_GE(right_shin, 0);
+  // On the right shin's vertices the left shin's weight is exactly 0 (interpolation);
+  // one grid gap beside the right shin (towards the left leg) it stays small.
+  const int bone = right_shin - static_cast<int>(H.P.size());
+  const Eigen::RowVectorXd a = H.C.row(H.BE(bone, 0)), c = H.C.row(H.BE(bone, 1));
+  const Eigen::RowVectorXd mid = 0.5 * (a + c);
+  double best = INFINITY;
+  int vbest = -1;
+  for (Eigen::Index v = 0; v < s.ex.V.rows(); ++v) {
+    const Eigen::RowVectorXd d = s.ex.V.row(v) - mid;
+    // the vertex 2 h beside the bone, on the side of the other leg (smaller x)
+    const double e = (d - Eigen::RowVector2d(-2 * s.ex.h, 0)).norm();
+    if (e < best) best = e, vbest = static_cast<int>(v);
+  }
+  ASSERT_GE(vbest, 0);
+  EXPECT_LT(s.res.W(vbest, left_shin), 0.05);
+}
+
+TEST(Bbw, ScaleInvariance) {
+  const bbw::Example ex = bbw::make_example("bar");
+  const auto bc = bbw::boundary_conditions(ex.V, ex.T, ex.H);
+  bbw::BbwOptions opt;
+  opt.normalize = Normalize::none;
+  opt.tol = 1e-10;
+  const auto ref = bbw::bbw(ex.V, ex.T, bc.b, bc.bc, opt);
+  ASSERT_TRUE(ref.ok());
+  for (double s : {1e-6, 1e-3, 1e3, 1e6}) {
+    SCOPED_TRACE(s);
+    const auto r = bbw::bbw(ex.V * s, ex.T, bc.b, bc.bc, opt);
+    ASSERT_TRUE(r.ok()) << r.brief_report();
+    EXPECT_LT((r.W - ref.W).cwiseAbs().maxCoeff(), 1e-7);
+  }
+}
+
+TEST(Bbw, ConstraintModeIsCertifiedAndCloseToDivide) {
+  const Solved c = solve_example("bar", Normalize::constraint);
+  const Solved d = solve_example("bar", Normalize::divide);
+  ASSERT_TRUE(c.res.ok()) << c.res.brief_report();
+  EXPECT_LE(c.res.partition_error, 1e-12);
+  EXPECT_GE(c.res.W.minCoeff(), 0.0);
+  EXPECT_LE(c.res.W.maxCoeff(), 1.0);
+  const Eigen::SparseMatrix<double> Q =
+      bbw::bilaplacian(bbw::cotmatrix(c.ex.V, c.ex.T), bbw::massmatrix(c.ex.V, c.ex.T));
+  const auto fixed = fixed_mask(static_cast<int>(c.res.W.rows()), c.bc.b);
+  EXPECT_LE(bbw::kkt_residual_coupled(Q, c.res.W, fixed), 1e-8);
+  // The coupled solution is a different problem's answer, but close (the paper: ~0.015;
+  // measured here 0.0195).
+  EXPECT_LT((c.res.W - d.res.W).cwiseAbs().maxCoeff(), 0.05);
+  // And the divide weights are not certified for the coupled problem (the check can fail).
+  EXPECT_GT(bbw::kkt_residual_coupled(Q, d.res.W, fixed), 1e-6);
+}
+
+TEST(Bbw, TwoDAndThreeDAgreeOnExtrudedBar) {
+  // bar3d is the bar extruded along z with vertical bones through the 2D point handles,
+  // so the continuous 3D weights are z-invariant and equal the 2D ones. The discrete
+  // solutions differ by discretisation error only: the Kuhn tets' cotangent weights and
+  // barycentric lumping are a different (consistent) discretisation than the 2D triangles'.
+  // Measured: max |W3 - W2| over all layers is 0.0094 at h = 0.1 and 0.0031 at h = 0.05
+  // (weights in [0,1]): it converges with the mesh. We allow 0.02 at h = 0.1.
+  const Solved s2 = solve_example("bar", Normalize::divide);
+  const Solved s3 = solve_example("bar3d", Normalize::divide);
+  ASSERT_TRUE(s2.res.ok());
+  ASSERT_TRUE(s3.res.ok());
+  const Eigen::Index n2 = s2.ex.V.rows();
+  ASSERT_EQ(s3.ex.V.rows() % n2, 0);
+  double diff = 0.0;
+  for (Eigen::Index v = 0; v < s3.ex.V.rows(); ++v)
+    diff = std::max(diff, (s3.res.W.row(v) - s2.res.W.row(v % n2)).cwiseAbs().maxCoeff());
+  EXPECT_LT(diff, 0.02);
+}
+
+TEST(Bbw, ErrorsNameTheProblem) {
+  const bbw::Example ex = bbw::make_example("bar");
+  const auto bc = bbw::boundary_conditions(ex.V, ex.T, ex.H);
+  // A second, untouched component.
+  Eigen::MatrixXd V2(ex.V.rows() + 3, 2);
+  V2 << ex.V, 10, 10, 11, 10, 10, 11;
+  Eigen::MatrixXi T2(ex.T.rows() + 1, 3);
+  const int n = static_cast<int>(ex.V.rows());
+  T2 << ex.T, n, n + 1, n + 2;
+  try {
+    (void)bbw::bbw(V2, T2, bc.b, bc.bc);
+    FAIL() << "expected an error";
+  } catch (const bbw::InvalidInput& e) {
+    EXPECT_NE(std::string(e.what()).find("touches no handle"), std::string::npos) << e.what();
+  }
+  EXPECT_THROW((void)bbw::bbw(ex.V, ex.T, bc.b, bc.bc.topRows(1)), bbw::InvalidInput);
+  bbw::BbwOptions bad;
+  bad.tol = -1;
+  EXPECT_THROW((void)bbw::bbw(ex.V, ex.T, bc.b, bc.bc, bad), bbw::InvalidInput);
+  std::string why;
+  EXPECT_FALSE(bad.is_valid(&why));
+  EXPECT_NE(why.find("tol"), std::string::npos);
+}
+
+TEST(Bbw, UnconstrainedGoesNegativeAndMatchesBbwWhereNoBoundIsActive) {
+  const bbw::Example ex = bbw::make_example("bar");
+  const auto bc = bbw::boundary_conditions(ex.V, ex.T, ex.H);
+  const auto u = bbw::biharmonic_unconstrained(ex.V, ex.T, bc.b, bc.bc);
+  EXPECT_LT(u.W.minCoeff(), -1e-4);  // why bounds are needed
+  // Unconstrained biharmonic weights sum to 1 (constants are in Q's kernel).
+  for (Eigen::Index i = 0; i < u.W.rows(); ++i) ASSERT_NEAR(u.W.row(i).sum(), 1.0, 1e-9);
+}
+
+std::string data(const std::string& rel) {
+  return std::string(BBW_SHARED_DATA) + "/" + rel;
+}
+
+bool have(const std::string& rel) {
+  return std::filesystem::exists(data(rel));
+}
+
+struct RealCase {
+  bbw::Domain D;
+  bbw::BoundaryConditions bc;
+  bbw::BbwResult res;
+  Eigen::SparseMatrix<double> Q;
+};
+
+RealCase solve_real(const std::string& domain, const std::string& handles, Normalize n) {
+  RealCase c;
+  const bbw::DomainFile f = bbw::read_domain(data(domain));
+  c.D = f.domain;
+  const bbw::Handles H =
+      bbw::handles_for_dim(bbw::read_handles(data(handles)), c.D.dim(), f.plane_z);
+  c.bc = bbw::boundary_conditions(c.D.V, c.D.T, H);
+  bbw::BbwOptions opt;
+  opt.normalize = n;
+  c.res = bbw::bbw(c.D.V, c.D.T, c.bc.b, c.bc.bc, opt);
+  c.Q = bbw::bilaplacian(bbw::cotmatrix(c.D.V, c.D.T), bbw::massmatrix(c.D.V, c.D.T));
+  return c;
+}
+
+void expect_real_certified(const RealCase& c) {
+  EXPECT_TRUE(c.res.ok()) << c.res.brief_report();
+  const auto fixed = fixed_mask(static_cast<int>(c.D.V.rows()), c.bc.b);
+  for (Eigen::Index j = 0; j < c.res.W.cols(); ++j)
+    EXPECT_LE(bbw::kkt_residual(c.Q, c.res.W.col(j), fixed), 1e-8) << "weight " << j;
+  EXPECT_GE(c.res.W.minCoeff(), 0.0);
+  EXPECT_LE(c.res.W.maxCoeff(), 1.0);
+  for (Eigen::Index q = 0; q < c.bc.b.size(); ++q)
+    ASSERT_EQ(c.res.W.row(c.bc.b[q]), c.bc.bc.row(q));
+}
+
+TEST(HeavyBbw, CircleMatchesLibiglReference) {
+  if (!have("planar/circle.obj")) GTEST_SKIP() << "shared data not found at " << data("");
+  const RealCase c = solve_real("planar/circle.obj", "planar/circle-points.tgf", Normalize::none);
+  expect_real_certified(c);
+  const Eigen::MatrixXd ref = bbw::read_dmat(data("reference/circle-libigl-raw.dmat"));
+  ASSERT_EQ(ref.rows(), c.res.W.rows());
+  ASSERT_EQ(ref.cols(), c.res.W.cols());
+  EXPECT_LT((ref - c.res.W).cwiseAbs().maxCoeff(), 1e-6);
+}
+
+TEST(HeavyBbw, HandIsCertified) {
+  if (!have("rigs/hand.mesh")) GTEST_SKIP() << "shared data not found at " << data("");
+  const RealCase c = solve_real("rigs/hand.mesh", "rigs/hand.tgf", Normalize::none);
+  expect_real_certified(c);
+}
+
+TEST(HeavyBbw, ArmadilloIsCertified) {
+  if (!have("tet/armadillo-120k.mesh")) GTEST_SKIP() << "shared data not found at " << data("");
+  const RealCase c =
+      solve_real("tet/armadillo-120k.mesh", "tet/armadillo-120k-points.tgf", Normalize::none);
+  expect_real_certified(c);
+}
+
+}  // namespace
