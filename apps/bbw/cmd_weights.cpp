@@ -34,10 +34,10 @@ nlohmann::json report_json(const Rig* rig, const Eigen::MatrixXd& V, const Eigen
   j["partition_error"] = res.partition_error;
   j["min_weight"] = res.W.size() ? res.W.minCoeff() : 0.0;
   j["max_weight"] = res.W.size() ? res.W.maxCoeff() : 0.0;
-  j["timings"] = {{"assemble_s", res.timings.assemble},
-                  {"analyse_s", res.timings.analyse},
-                  {"solve_s", res.timings.solve},
-                  {"total_s", res.timings.total}};
+  j["timings"] = {
+      {"assemble_s", res.timings.assemble},     {"analyse_s", res.timings.analyse},
+      {"solve_s", res.timings.solve},           {"warm_start_s", res.timings.warm_start},
+      {"active_set_s", res.timings.active_set}, {"total_s", res.timings.total}};
   json per = json::array();
   for (size_t q = 0; q < res.handles.size(); ++q) {
     const HandleReport& h = res.handles[q];
@@ -126,6 +126,8 @@ int run_bench_weights(const BenchWeightsArgs& a) {
   const Domain& D = rig.file.domain;
   double best_unc = INFINITY, best_bbw = INFINITY, max_kkt = 0.0;
   int max_iter = 0, threads = 1;
+  long total_iter = 0;
+  double warm = 0.0, active = 0.0;
   SolveStatus status = SolveStatus::converged;
   for (int r = 0; r < a.repeat; ++r) {
     const UnconstrainedResult u =
@@ -138,17 +140,33 @@ int run_bench_weights(const BenchWeightsArgs& a) {
     max_kkt = std::max(max_kkt, res.kkt);
     status = res.status;
     threads = res.threads;
-    for (const auto& h : res.handles) max_iter = std::max(max_iter, h.iterations);
+    total_iter = 0;
+    for (const auto& h : res.handles) {
+      max_iter = std::max(max_iter, h.iterations);
+      total_iter += h.iterations;
+    }
+    warm = res.timings.warm_start;
+    active = res.timings.active_set;
     std::fprintf(stderr, "run %d: unconstrained %.4f s, bbw %.4f s (%s)\n", r + 1, u.seconds_solve,
                  t, res.brief_report().c_str());
   }
-  nlohmann::json j = {{"domain", a.domain},          {"handles", a.handles},
-                      {"vertices", D.V.rows()},      {"elements", D.T.rows()},
-                      {"weights", rig.bc.bc.cols()}, {"normalize", to_string(a.options.normalize)},
-                      {"threads", threads},          {"status", to_string(status)},
-                      {"max_kkt", max_kkt},          {"max_iterations", max_iter},
-                      {"unconstrained_s", best_unc}, {"bbw_s", best_bbw},
-                      {"ratio", best_bbw / best_unc}};
+  nlohmann::json j = {{"domain", a.domain},
+                      {"handles", a.handles},
+                      {"vertices", D.V.rows()},
+                      {"elements", D.T.rows()},
+                      {"weights", rig.bc.bc.cols()},
+                      {"normalize", to_string(a.options.normalize)},
+                      {"threads", threads},
+                      {"status", to_string(status)},
+                      {"max_kkt", max_kkt},
+                      {"max_iterations", max_iter},
+                      {"unconstrained_s", best_unc},
+                      {"bbw_s", best_bbw},
+                      {"ratio", best_bbw / best_unc},
+                      {"total_iterations", total_iter},
+                      {"admm_iterations", a.options.admm_iterations},
+                      {"warm_start_s", warm},
+                      {"active_set_s", active}};
   std::printf("%s\n", j.dump().c_str());
   return status == SolveStatus::converged ? kOk : kNotConverged;
 }

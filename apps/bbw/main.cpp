@@ -21,6 +21,11 @@ void add_solver_options(CLI::App* app, BbwOptions& opt, std::string& normalize) 
   app->add_option("--max-iter", opt.max_iter, "active-set iterations per handle")
       ->capture_default_str();
   app->add_option("--threads", opt.threads, "worker threads (0: all cores)")->capture_default_str();
+  app->add_option("--admm", opt.admm_iterations,
+                  "ADMM iterations predicting the active sets (0: start from the unconstrained "
+                  "solution)")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
 }
 
 }  // namespace

@@ -1,8 +1,8 @@
 // Bundled examples the project builds itself: a domain mesh and its handles, ready for
 // boundary_conditions() and bbw(). No files needed.
 //
-// Every example is meshed on a regular grid of spacing h with coordinates exact integer
-// multiples of h, so handles sit exactly on vertices:
+// Every example is meshed on a regular grid of spacing h whose vertices are exact integer
+// multiples of h, so handles (placed on grid points) sit exactly on vertices:
 //   2D: the "union jack" triangulation: grid cell (i, j) (lower-left corner (i h, j h)) is
 //       split along its "/" diagonal when i + j is even and along "\" otherwise, giving right
 //       isosceles triangles, counter-clockwise, mirror symmetric about every grid line.
@@ -12,14 +12,17 @@
 //       around a main diagonal, reflected in each axis by the parity of the cube's index, so
 //       neighbouring cubes' faces match and every z = const layer is the 2D union jack
 //       pattern. Tets have positive volume (det[b-a, c-a, d-a] > 0, libigl's orientation).
+// Curved outlines (the gingerbread) are cut from the grid in the manner of isosurface
+// stuffing: grid vertices next to the outline move onto it and triangles crossing it are
+// cut, so the outline is smooth and every boundary vertex lies on it (smallest angle about
+// 15 degrees), while vertices more than about h/2 inside stay exactly on the grid.
 //
 // Examples (names for make_example):
 //   "gingerbread"  (the default) a 2D gingerbread figure about 1.9 tall (y up) and 1.5 wide,
 //       centred on x = 0: head, body, two arms, two legs. The legs are parallel and close
 //       in space (a gap of 5 h) but far apart along the shape: the shape-aware test.
-//       The outline is the smooth union of discs and capsules; a grid triangle is kept
-//       when its centroid lies inside. h = 0.02, about 3,600 vertices (refine multiplies
-//       the resolution, so about refine^2 times as many vertices).
+//       The outline is the smooth union of discs and capsules. h = 0.02: 3,578 vertices,
+//       6,602 triangles (refine multiplies the resolution: about refine^2 times as many).
 //       Handles, in weight order (points then bones, "left" is -x, the viewer's left):
 //         points: "head", "left hand", "right hand"
 //         bones:  "spine" (pelvis -> neck, vertical),

@@ -31,8 +31,8 @@ struct BbwOptions {
   int threads = 0;     // worker threads over handles; 0: all hardware threads
   // ADMM iterations on all handles at once (one shared factorisation) to predict the
   // active sets before the exact phase; 0 starts from the unconstrained solution.
-  int admm_iterations = 100;
-  double admm_rho_scale = 0.0;  // rho = scale * mean(diag Q_ff); 0: 3e-4 in 2D, 3e-3 in 3D
+  int admm_iterations = 300;
+  double admm_rho_scale = 0.0;  // rho = scale * mean(diag Q_ff); 0: 3e-4 in 2D, 1e-3 in 3D
   ProgressFn progress;
   // True when the options are usable; otherwise false and *why says what is wrong.
   bool is_valid(std::string* why) const;
@@ -56,9 +56,11 @@ struct HandleReport {
 };
 
 struct BbwTimings {
-  double assemble = 0.0;  // L, M, Q
-  double analyse = 0.0;   // symbolic analysis (ordering)
-  double solve = 0.0;     // the QP
+  double assemble = 0.0;    // L, M, Q
+  double analyse = 0.0;     // symbolic analysis (ordering)
+  double solve = 0.0;       // the QP: warm_start + active_set
+  double warm_start = 0.0;  // shared factorisation, unconstrained / ADMM warm start
+  double active_set = 0.0;  // exact per-handle active-set phase
   double total = 0.0;
 };
 

@@ -7,6 +7,7 @@
 #include <array>
 #include <cmath>
 #include <functional>
+#include <limits>
 #include <map>
 #include <numbers>
 
@@ -21,48 +22,6 @@ struct GridPoint {
   int i, j, k = 0;
 };
 
-// Union jack triangulation of the grid cells with corners in [i0, i1] x [j0, j1], keeping a
-// cell (both its triangles) when keep(ci, cj) holds at its centre (in index units): whole
-// cells give straight boundaries along grid lines where single triangles would leave a
-// sawtooth. Unreferenced vertices are dropped; the rest keep row-major order (j outer, i
-// inner).
-using GridTriangle = std::array<std::array<int, 2>, 3>;  // corners as (i, j)
-
-void union_jack(int i0, int i1, int j0, int j1, double h,
-                const std::function<bool(const GridTriangle&)>& keep, Eigen::MatrixXd& V,
-                Eigen::MatrixXi& T) {
-  const int ni = i1 - i0 + 1;
-  auto id = [&](int i, int j) { return (j - j0) * ni + (i - i0); };
-  std::vector<std::array<int, 3>> tris;
-  auto add = [&](const GridTriangle& c) {
-    if (keep(c)) tris.push_back({id(c[0][0], c[0][1]), id(c[1][0], c[1][1]), id(c[2][0], c[2][1])});
-  };
-  for (int j = j0; j < j1; ++j)
-    for (int i = i0; i < i1; ++i) {
-      if (((i + j) & 1) == 0) {  // "/" diagonal; counter-clockwise triangles
-        add({{{i, j}, {i + 1, j}, {i + 1, j + 1}}});
-        add({{{i, j}, {i + 1, j + 1}, {i, j + 1}}});
-      } else {  // "\" diagonal
-        add({{{i, j}, {i + 1, j}, {i, j + 1}}});
-        add({{{i + 1, j}, {i + 1, j + 1}, {i, j + 1}}});
-      }
-    }
-  const int nj = j1 - j0 + 1;
-  std::vector<int> remap(static_cast<std::size_t>(ni) * nj, -1);
-  for (const auto& t : tris)
-    for (int v : t) remap[v] = 0;
-  int count = 0;
-  for (int& r : remap)
-    if (r == 0) r = count++;
-  V.resize(count, 2);
-  for (int j = j0; j <= j1; ++j)
-    for (int i = i0; i <= i1; ++i)
-      if (const int r = remap[id(i, j)]; r >= 0) V.row(r) << i * h, j * h;
-  T.resize(static_cast<Eigen::Index>(tris.size()), 3);
-  for (std::size_t t = 0; t < tris.size(); ++t)
-    for (int k = 0; k < 3; ++k) T(static_cast<Eigen::Index>(t), k) = remap[tris[t][k]];
-}
-
 double min_angle(const Eigen::Vector2d& a, const Eigen::Vector2d& b, const Eigen::Vector2d& c) {
   auto angle = [](const Eigen::Vector2d& u, const Eigen::Vector2d& v) {
     return std::atan2(std::abs(u.x() * v.y() - u.y() * v.x()), u.dot(v));
@@ -70,58 +29,174 @@ double min_angle(const Eigen::Vector2d& a, const Eigen::Vector2d& b, const Eigen
   return std::min({angle(b - a, c - a), angle(c - b, a - b), angle(a - c, b - c)});
 }
 
-// Moves boundary vertices onto the zero set of sdf (world units), at most max_move each, so
-// the outline is smooth rather than a staircase. Moves that would leave a triangle inverted
-// or with an angle under min_angle are halved, then dropped. All moves are decided at once
-// from the unmoved mesh, so the result does not depend on vertex order (and a mirror
-// symmetric sdf gives a mirror symmetric mesh).
-void snap_boundary(Eigen::MatrixXd& V, const Eigen::MatrixXi& T,
-                   const std::function<double(double, double)>& sdf, double max_move,
-                   double min_angle_rad) {
-  std::map<std::pair<int, int>, int> edges;
-  for (Eigen::Index t = 0; t < T.rows(); ++t)
-    for (int k = 0; k < 3; ++k) {
-      const int a = T(t, k), b = T(t, (k + 1) % 3);
-      ++edges[{std::min(a, b), std::max(a, b)}];
-    }
-  std::vector<char> boundary(V.rows(), 0);
-  for (const auto& [e, count] : edges)
-    if (count == 1) boundary[e.first] = boundary[e.second] = 1;
+// Keeps the vertices the triangles use, in their order, re-indexing the triangles.
+void compact(const std::vector<Eigen::Vector2d>& P, const std::vector<std::array<int, 3>>& tris,
+             Eigen::MatrixXd& V, Eigen::MatrixXi& T) {
+  std::vector<int> remap(P.size(), -1);
+  for (const auto& t : tris)
+    for (int v : t) remap[v] = 0;
+  int count = 0;
+  for (int& r : remap)
+    if (r == 0) r = count++;
+  V.resize(count, 2);
+  for (std::size_t v = 0; v < P.size(); ++v)
+    if (remap[v] >= 0) V.row(remap[v]) = P[v].transpose();
+  T.resize(static_cast<Eigen::Index>(tris.size()), 3);
+  for (std::size_t t = 0; t < tris.size(); ++t)
+    for (int k = 0; k < 3; ++k) T(static_cast<Eigen::Index>(t), k) = remap[tris[t][k]];
+}
 
-  Eigen::MatrixXd D = Eigen::MatrixXd::Zero(V.rows(), 2);
-  const double eps = 1e-4 * max_move;  // central differences for the gradient
-  for (Eigen::Index v = 0; v < V.rows(); ++v) {
-    if (!boundary[v]) continue;
-    Eigen::Vector2d p = V.row(v).transpose();
-    for (int it = 0; it < 4; ++it) {  // Newton steps along the gradient
-      const Eigen::Vector2d g((sdf(p.x() + eps, p.y()) - sdf(p.x() - eps, p.y())) / (2 * eps),
-                              (sdf(p.x(), p.y() + eps) - sdf(p.x(), p.y() - eps)) / (2 * eps));
-      if (!(g.squaredNorm() > 0)) break;
-      p -= sdf(p.x(), p.y()) * g / g.squaredNorm();
+// The union jack pattern on grid vertices (i, j) in [i0, i1] x [j0, j1], numbered row-major
+// (j - j0) * (i1 - i0 + 1) + (i - i0): cell (i, j) is split along "/" when i + j is even and
+// along "\" otherwise; triangles counter-clockwise.
+std::vector<std::array<int, 3>> union_jack_triangles(int i0, int i1, int j0, int j1) {
+  const int ni = i1 - i0 + 1;
+  auto id = [&](int i, int j) { return (j - j0) * ni + (i - i0); };
+  std::vector<std::array<int, 3>> tris;
+  for (int j = j0; j < j1; ++j)
+    for (int i = i0; i < i1; ++i) {
+      const int a = id(i, j), b = id(i + 1, j), c = id(i + 1, j + 1), d = id(i, j + 1);
+      if (((i + j) & 1) == 0) {
+        tris.push_back({a, b, c});
+        tris.push_back({a, c, d});
+      } else {
+        tris.push_back({a, b, d});
+        tris.push_back({b, c, d});
+      }
     }
-    Eigen::Vector2d delta = p - V.row(v).transpose();
-    if (delta.norm() > max_move) delta *= max_move / delta.norm();
-    D.row(v) = delta.transpose();
-  }
-  for (int round = 0;; ++round) {
-    std::vector<char> bad(V.rows(), 0);
-    bool any = false;
-    for (Eigen::Index t = 0; t < T.rows(); ++t) {
-      const int a = T(t, 0), b = T(t, 1), c = T(t, 2);
-      if (D.row(a).isZero() && D.row(b).isZero() && D.row(c).isZero()) continue;
-      const Eigen::Vector2d pa = (V.row(a) + D.row(a)).transpose(),
-                            pb = (V.row(b) + D.row(b)).transpose(),
-                            pc = (V.row(c) + D.row(c)).transpose();
-      const double area2 = (pb - pa).x() * (pc - pa).y() - (pb - pa).y() * (pc - pa).x();
-      if (area2 > 0 && min_angle(pa, pb, pc) >= min_angle_rad) continue;
-      bad[a] = bad[b] = bad[c] = 1;
-      any = true;
+  return tris;
+}
+
+// The union jack mesh of the whole grid of vertices [i0, i1] x [j0, j1] with spacing h.
+void grid_mesh(int i0, int i1, int j0, int j1, double h, Eigen::MatrixXd& V, Eigen::MatrixXi& T) {
+  std::vector<Eigen::Vector2d> P;
+  for (int j = j0; j <= j1; ++j)
+    for (int i = i0; i <= i1; ++i) P.emplace_back(i * h, j * h);
+  compact(P, union_jack_triangles(i0, i1, j0, j1), V, T);
+}
+
+// Meshes the region sdf < 0 (sdf in world units) on the union jack grid of spacing h over
+// vertices [i0, i1] x [j0, j1], in the manner of isosurface stuffing (Labelle and Shewchuk
+// 2007): where the outline crosses a grid edge within snap times its length of an end, that
+// end is moved onto the crossing; the remaining crossings cut the triangles, whose inside
+// parts are kept. The outline comes out smooth with every boundary vertex on it, no cut lands
+// near a vertex (so no slivers), and vertices away from the outline stay exactly on the grid.
+// Decisions are local to a vertex, edge or triangle, so a mirror symmetric sdf gives a mirror
+// symmetric mesh.
+void sdf_mesh(int i0, int i1, int j0, int j1, double h,
+              const std::function<double(double, double)>& sdf, double snap, Eigen::MatrixXd& V,
+              Eigen::MatrixXi& T) {
+  const int ni = i1 - i0 + 1, nj = j1 - j0 + 1;
+  auto id = [&](int i, int j) { return (j - j0) * ni + (i - i0); };
+  auto f = [&](const Eigen::Vector2d& p) { return sdf(p.x(), p.y()); };
+  std::vector<Eigen::Vector2d> P(static_cast<std::size_t>(ni) * nj);
+  std::vector<int> side(P.size());  // -1 inside, 0 on the outline, +1 outside
+  for (int j = j0; j <= j1; ++j)
+    for (int i = i0; i <= i1; ++i) {
+      P[id(i, j)] = Eigen::Vector2d(i * h, j * h);
+      const double d = f(P[id(i, j)]);
+      side[id(i, j)] = d < 0 ? -1 : d > 0 ? 1 : 0;
     }
-    if (!any) break;
-    for (Eigen::Index v = 0; v < V.rows(); ++v)
-      if (bad[v]) D.row(v) *= round < 6 ? 0.5 : 0.0;
+  // The outline's crossing of the edge between vertices of opposite sides, by bisection.
+  auto crossing = [&](int a, int b) {
+    Eigen::Vector2d in = P[a], out = P[b];
+    if (side[a] > 0) std::swap(in, out);
+    for (int it = 0; it < 60; ++it) {
+      const Eigen::Vector2d mid = 0.5 * (in + out);
+      (f(mid) < 0 ? in : out) = mid;
+    }
+    return Eigen::Vector2d(0.5 * (in + out));
+  };
+  const std::vector<std::array<int, 3>> grid_tris = union_jack_triangles(i0, i1, j0, j1);
+  // Snapping: each vertex violated by a crossing moves to the nearest such crossing; a tie
+  // between different crossings (a vertex on a mirror axis) projects it onto the outline
+  // along the gradient instead, which keeps it on the axis.
+  std::vector<double> best(P.size(), std::numeric_limits<double>::infinity());
+  std::vector<Eigen::Vector2d> target(P.size());
+  std::vector<char> tie(P.size(), 0);
+  auto propose = [&](int v, const Eigen::Vector2d& c, double limit) {
+    const double dist = (c - P[v]).norm();
+    if (dist >= limit) return;
+    if (dist < best[v]) {
+      best[v] = dist;
+      target[v] = c;
+      tie[v] = 0;
+    } else if (dist == best[v] && c != target[v]) {
+      tie[v] = 1;
+    }
+  };
+  for (const auto& t : grid_tris)
+    for (int k = 0; k < 3; ++k) {
+      const int u = t[k], w = t[(k + 1) % 3];
+      if (side[u] * side[w] >= 0) continue;
+      const Eigen::Vector2d c = crossing(u, w);
+      const double limit = snap * (P[w] - P[u]).norm();
+      propose(u, c, limit);
+      propose(w, c, limit);
+    }
+  const double eps = 1e-4 * h;  // central differences for the gradient
+  for (std::size_t v = 0; v < P.size(); ++v) {
+    if (!std::isfinite(best[v])) continue;
+    Eigen::Vector2d p = target[v];
+    if (tie[v]) {
+      p = P[v];
+      for (int it = 0; it < 8; ++it) {
+        const Eigen::Vector2d g((sdf(p.x() + eps, p.y()) - sdf(p.x() - eps, p.y())) / (2 * eps),
+                                (sdf(p.x(), p.y() + eps) - sdf(p.x(), p.y() - eps)) / (2 * eps));
+        if (!(g.squaredNorm() > 0)) break;
+        p -= f(p) * g / g.squaredNorm();
+      }
+    }
+    P[v] = p;
   }
-  V += D;
+  for (std::size_t v = 0; v < P.size(); ++v)
+    if (std::isfinite(best[v])) side[v] = 0;
+  // Cuts on the edges still crossing, shared by both triangles of the edge.
+  std::map<std::pair<int, int>, int> cut_index;
+  auto cut = [&](int a, int b) {
+    const auto key = std::minmax(a, b);
+    if (const auto it = cut_index.find(key); it != cut_index.end()) return it->second;
+    const int index = static_cast<int>(P.size());
+    P.push_back(crossing(a, b));
+    side.push_back(0);
+    cut_index.emplace(key, index);
+    return index;
+  };
+  std::vector<std::array<int, 3>> tris;
+  auto add = [&](int a, int b, int c) {
+    const int sa = side[a], sb = side[b], sc = side[c];
+    if (sa <= 0 && sb <= 0 && sc <= 0) {  // inside, or on the outline everywhere
+      if (sa < 0 || sb < 0 || sc < 0 || f((P[a] + P[b] + P[c]) / 3.0) < 0)
+        tris.push_back({a, b, c});
+      return;
+    }
+    if (sa >= 0 && sb >= 0 && sc >= 0) return;  // outside
+    // The inside part: a triangle or a quadrilateral, counter-clockwise like the triangle.
+    std::vector<int> poly;
+    const int t[3] = {a, b, c};
+    for (int k = 0; k < 3; ++k) {
+      const int u = t[k], w = t[(k + 1) % 3];
+      if (side[u] <= 0) poly.push_back(u);
+      if (side[u] * side[w] < 0) poly.push_back(cut(u, w));
+    }
+    if (poly.size() == 3) {
+      tris.push_back({poly[0], poly[1], poly[2]});
+    } else {  // split along the diagonal giving the larger smallest angle
+      const double first = std::min(min_angle(P[poly[0]], P[poly[1]], P[poly[2]]),
+                                    min_angle(P[poly[0]], P[poly[2]], P[poly[3]]));
+      const double second = std::min(min_angle(P[poly[1]], P[poly[2]], P[poly[3]]),
+                                     min_angle(P[poly[1]], P[poly[3]], P[poly[0]]));
+      if (first >= second) {
+        tris.push_back({poly[0], poly[1], poly[2]});
+        tris.push_back({poly[0], poly[2], poly[3]});
+      } else {
+        tris.push_back({poly[1], poly[2], poly[3]});
+        tris.push_back({poly[1], poly[3], poly[0]});
+      }
+    }
+  };
+  for (const auto& t : grid_tris) add(t[0], t[1], t[2]);
+  compact(P, tris, V, T);
 }
 
 // Mirrored Kuhn subdivision of the box of grid cubes with corners in [i0, i1] x [j0, j1] x
@@ -193,12 +268,13 @@ double gingerbread_sdf(double x, double y) {
   for (double side : {-1.0, 1.0}) {
     arms = std::min(
         {arms, capsule(x, y, side * 6, 10, side * 30, 2, 6), disc(x, y, side * 30, 2, 7.5)});
-    legs = std::min({legs, capsule(x, y, side * 9, -13, side * 9, -43, 6.5),
-                     capsule(x, y, side * 9, -43, side * 13, -45, 6.5)});
+    const double leg = capsule(x, y, side * 9, -13, side * 9, -43, 6.5);
+    const double foot = capsule(x, y, side * 9, -43, side * 13, -45, 6.5);
+    legs = std::min(legs, smooth_min(leg, foot, 5));
   }
-  double d = smooth_min(body, head, 4);
-  d = smooth_min(d, arms, 3);
-  return smooth_min(d, legs, 3);
+  double d = smooth_min(body, head, 6);
+  d = smooth_min(d, arms, 6);
+  return smooth_min(d, legs, 5);
 }
 
 Handles no_handles(int dim) {
@@ -223,25 +299,17 @@ void set_points(Handles& H, const std::vector<GridPoint>& points, double h, int 
 }
 
 constexpr double kCoarse = 0.02;  // the gingerbread's grid spacing at refine 1
-constexpr double kMinAngle = 25.0 * std::numbers::pi / 180.0;  // after snapping the outline
+constexpr double kSnap = 0.3;     // an edge's crossing this close (in its length) snaps its end
 
 Example gingerbread(int refine) {
   Example ex;
   ex.name = "gingerbread";
   ex.h = kCoarse / refine;
-  const double r = refine;
   // Bounding box of the outline in coarse units: x in [-37.5, 37.5], y in [-51.5, 46].
-  auto inside = [&](int i, int j) { return gingerbread_sdf(i / r, j / r) < 0; };
-  union_jack(
+  sdf_mesh(
       -40 * refine, 40 * refine, -54 * refine, 48 * refine, ex.h,
-      [&](const GridTriangle& c) {
-        return inside(c[0][0], c[0][1]) && inside(c[1][0], c[1][1]) && inside(c[2][0], c[2][1]);
-      },
+      [](double x, double y) { return kCoarse * gingerbread_sdf(x / kCoarse, y / kCoarse); }, kSnap,
       ex.V, ex.T);
-  snap_boundary(
-      ex.V, ex.T,
-      [](double x, double y) { return kCoarse * gingerbread_sdf(x / kCoarse, y / kCoarse); },
-      1.0 * ex.h, kMinAngle);
   ex.description = "2D gingerbread figure: head, body, arms, legs close in space (" +
                    std::to_string(ex.V.rows()) + " vertices, " + std::to_string(ex.T.rows()) +
                    " triangles, 3 point handles, 7 bones)";
@@ -267,19 +335,17 @@ Example gingerbread(int refine) {
   return ex;
 }
 
-// The bar's grid: cells of h = 0.1 over [-2, 2] x [-0.5, 0.5] (and [-0.2, 0.2] in z).
 // Bounds memory: bar3d at refine 16 has 9 million vertices.
 constexpr int kMaxRefine = 16;
 
+// The bar's grid: cells of h = 0.1 over [-2, 2] x [-0.5, 0.5] (and [-0.2, 0.2] in z).
 constexpr int kBarI = 20, kBarJ = 5, kBarK = 2, kBarHandleI = 15;
 
 Example bar(int refine) {
   Example ex;
   ex.name = "bar";
   ex.h = 0.1 / refine;
-  union_jack(
-      -kBarI * refine, kBarI * refine, -kBarJ * refine, kBarJ * refine, ex.h,
-      [](const GridTriangle&) { return true; }, ex.V, ex.T);
+  grid_mesh(-kBarI * refine, kBarI * refine, -kBarJ * refine, kBarJ * refine, ex.h, ex.V, ex.T);
   ex.description = "2D bar [-2,2] x [-0.5,0.5] (" + std::to_string(ex.V.rows()) + " vertices, " +
                    std::to_string(ex.T.rows()) + " triangles, 3 point handles)";
   ex.H = no_handles(2);

@@ -211,12 +211,12 @@ Eigen::SparseMatrix<double> bilaplacian(const Eigen::SparseMatrix<double>& L,
     }
   }
   const Eigen::SparseMatrix<double> MinvL = inv_mass.asDiagonal() * L;
-  Eigen::SparseMatrix<double> Q = Eigen::SparseMatrix<double>(L.transpose()) * MinvL;
+  const Eigen::SparseMatrix<double> Q = Eigen::SparseMatrix<double>(L.transpose()) * MinvL;
   // L^T D L is symmetric in exact arithmetic; average away rounding asymmetry so solvers
   // that read one triangle see the same matrix as those that read both.
-  Eigen::SparseMatrix<double> Qt = Q.transpose();
-  Q = 0.5 * (Q + Qt);
-  return Q;
+  const Eigen::SparseMatrix<double> Qt = Q.transpose();
+  Eigen::SparseMatrix<double> Qs = 0.5 * (Q + Qt);
+  return Qs;
 }
 
 Eigen::VectorXd simplex_measures(const Eigen::MatrixXd& V, const Eigen::MatrixXi& T) {

@@ -454,6 +454,12 @@ Handles read_handles_json(const std::string& path) {
     const long line = 1 + static_cast<long>(std::count(text.begin(),
                                                        text.begin() + static_cast<std::ptrdiff_t>(end), '\n'));
     throw ParseError(path, line, json_reason(e));
+  } catch (const json::exception& e) {
+    // E.g. "number overflow parsing '1e999'": no position is reported.
+    const std::string what = e.what();
+    const std::size_t bracket = what.find("] ");
+    throw ParseError(path, 0,
+                     "invalid JSON: " + (bracket == std::string::npos ? what : what.substr(bracket + 2)));
   }
   Handles H;
   try {

@@ -288,7 +288,7 @@ BbwResult bbw(const Eigen::MatrixXd& V, const Eigen::MatrixXi& T, const Eigen::V
     qo.threads = opt.threads;
     qo.admm_iterations = opt.admm_iterations;
     qo.admm_rho_scale =
-        opt.admm_rho_scale > 0.0 ? opt.admm_rho_scale : (V.cols() == 2 ? 3e-4 : 3e-3);
+        opt.admm_rho_scale > 0.0 ? opt.admm_rho_scale : (V.cols() == 2 ? 3e-4 : 1e-3);
     qo.cancel = &cancel;
     qo.columns_done = &done;
     KktScale scale{blocks.Qbf, blocks.Qbb * bc};
@@ -300,6 +300,8 @@ BbwResult bbw(const Eigen::MatrixXd& V, const Eigen::MatrixXi& T, const Eigen::V
     res.handles = qr.columns;
     res.threads = qr.threads;
     res.timings.analyse = qr.seconds_analyse;
+    res.timings.warm_start = qr.seconds_warm;
+    res.timings.active_set = qr.seconds_active_set;
     // Certify on the assembled weights with the definition's formula (independent of the
     // solver's internal bookkeeping).
     for (int j = 0; j < k; ++j) {

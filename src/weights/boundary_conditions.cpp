@@ -22,6 +22,9 @@
 namespace bbw {
 namespace {
 
+// A position in 2D or 3D, kept on the stack (the queries run per vertex).
+using Point = Eigen::Matrix<double, Eigen::Dynamic, 1, Eigen::ColMajor, 3, 1>;
+
 // A value within this of 1 (or 0) counts as 1 (or 0) in the final checks.
 constexpr double kValueTol = 1e-12;
 // Claims on one vertex closer than this (max difference of values) are the same claim;
@@ -95,8 +98,8 @@ class VertexGrid {
   }
 
   // Cells covering the axis-aligned box [lo - pad, hi + pad].
-  void cell_range(const Eigen::VectorXd& lo, const Eigen::VectorXd& hi, double pad,
-                  std::array<int, 3>& clo, std::array<int, 3>& chi) const {
+  void cell_range(const Point& lo, const Point& hi, double pad, std::array<int, 3>& clo,
+                  std::array<int, 3>& chi) const {
     clo = {0, 0, 0};
     chi = {0, 0, 0};
     for (int k = 0; k < dim_; ++k) {
@@ -105,8 +108,8 @@ class VertexGrid {
     }
   }
 
-  Eigen::VectorXd cell_centre(const std::array<int, 3>& c) const {
-    Eigen::VectorXd x(dim_);
+  Point cell_centre(const std::array<int, 3>& c) const {
+    Point x(dim_);
     for (int k = 0; k < dim_; ++k) x(k) = origin_[k] + (c[k] + 0.5) * h_;
     return x;
   }
@@ -127,9 +130,8 @@ class VertexGrid {
 };
 
 // Parameter in [0,1] of the point of segment [a, b] closest to x (0 for a zero-length one).
-double segment_parameter(const Eigen::VectorXd& x, const Eigen::VectorXd& a,
-                         const Eigen::VectorXd& b) {
-  const Eigen::VectorXd d = b - a;
+double segment_parameter(const Point& x, const Point& a, const Point& b) {
+  const Point d = b - a;
   const double dd = d.squaredNorm();
   if (dd == 0.0) return 0.0;
   return std::clamp((x - a).dot(d) / dd, 0.0, 1.0);
@@ -137,12 +139,12 @@ double segment_parameter(const Eigen::VectorXd& x, const Eigen::VectorXd& a,
 
 // Barycentric coordinates of the point of triangle (a, b, c) closest to x (Ericson,
 // Real-Time Collision Detection 5.1.5); works in any dimension.
-Eigen::Vector3d closest_on_triangle(const Eigen::VectorXd& x, const Eigen::VectorXd& a,
-                                    const Eigen::VectorXd& b, const Eigen::VectorXd& c) {
-  const Eigen::VectorXd ab = b - a, ac = c - a, ap = x - a;
+Eigen::Vector3d closest_on_triangle(const Point& x, const Point& a, const Point& b,
+                                    const Point& c) {
+  const Point ab = b - a, ac = c - a, ap = x - a;
   const double d1 = ab.dot(ap), d2 = ac.dot(ap);
   if (d1 <= 0 && d2 <= 0) return {1, 0, 0};
-  const Eigen::VectorXd bp = x - b;
+  const Point bp = x - b;
   const double d3 = ab.dot(bp), d4 = ac.dot(bp);
   if (d3 >= 0 && d4 <= d3) return {0, 1, 0};
   const double vc = d1 * d4 - d3 * d2;
@@ -150,7 +152,7 @@ Eigen::Vector3d closest_on_triangle(const Eigen::VectorXd& x, const Eigen::Vecto
     const double v = d1 / (d1 - d3);
     return {1 - v, v, 0};
   }
-  const Eigen::VectorXd cp = x - c;
+  const Point cp = x - c;
   const double d5 = ab.dot(cp), d6 = ac.dot(cp);
   if (d6 >= 0 && d5 <= d6) return {0, 0, 1};
   const double vb = d5 * d2 - d1 * d6;
@@ -204,7 +206,7 @@ bool same_claim(const Claim& x, const Claim& y) {
   return true;
 }
 
-std::string format_point(const Eigen::VectorXd& p) {
+std::string format_point(const Point& p) {
   std::ostringstream s;
   s.precision(9);
   s << "(";
@@ -231,7 +233,7 @@ class Matcher {
         pad_(tol + 1e-9 * grid_.cell_size()) {}
 
   // Nearest domain vertex within tolerance of p, or -1.
-  int nearest(const Eigen::VectorXd& p) const {
+  int nearest(const Point& p) const {
     std::array<int, 3> lo, hi;
     grid_.cell_range(p, p, pad_, lo, hi);
     int best = -1;
@@ -247,7 +249,7 @@ class Matcher {
   }
 
   // Brute force, for error messages only: the nearest domain vertex and its distance.
-  std::pair<int, double> nearest_anywhere(const Eigen::VectorXd& p) const {
+  std::pair<int, double> nearest_anywhere(const Point& p) const {
     int best = -1;
     double best_d2 = std::numeric_limits<double>::infinity();
     for (int v : vertices_) {
@@ -264,8 +266,8 @@ class Matcher {
   // parameter of its closest point. Walks the grid's slabs along the segment's dominant
   // axis, so only cells near the segment are visited.
   template <class Fn>
-  void along_segment(const Eigen::VectorXd& a, const Eigen::VectorXd& b, Fn fn) const {
-    const Eigen::VectorXd d = b - a;
+  void along_segment(const Point& a, const Point& b, Fn fn) const {
+    const Point d = b - a;
     int axis = 0;
     d.cwiseAbs().maxCoeff(&axis);
     if (d(axis) == 0.0) {
@@ -286,12 +288,12 @@ class Matcher {
       t0 = std::max(t0, 0.0);
       t1 = std::min(t1, 1.0);
       if (t0 > t1) continue;
-      const Eigen::VectorXd x0 = a + t0 * d, x1 = a + t1 * d;
+      const Point x0 = a + t0 * d, x1 = a + t1 * d;
       std::array<int, 3> lo, hi;
       grid_.cell_range(x0.cwiseMin(x1), x0.cwiseMax(x1), pad_, lo, hi);
       lo[axis] = hi[axis] = c;
       grid_.for_each(lo, hi, [&](int v) {
-        const Eigen::VectorXd x = V_.row(v).transpose();
+        const Point x = V_.row(v).transpose();
         const double t = segment_parameter(x, a, b);
         if ((x - (a + t * d)).squaredNorm() <= tol2_) fn(v, t);
       });
@@ -300,22 +302,21 @@ class Matcher {
 
   // Calls fn(vertex) for every domain vertex within tolerance of triangle (a, b, c).
   template <class Fn>
-  void on_triangle(const Eigen::VectorXd& a, const Eigen::VectorXd& b, const Eigen::VectorXd& c,
-                   Fn fn) const {
+  void on_triangle(const Point& a, const Point& b, const Point& c, Fn fn) const {
     std::array<int, 3> lo, hi;
     grid_.cell_range(a.cwiseMin(b).cwiseMin(c), a.cwiseMax(b).cwiseMax(c), pad_, lo, hi);
     // A cell can hold a vertex within tol only if its centre is within tol plus half its
     // diagonal of the triangle.
     const double reach = pad_ + 0.5 * grid_.cell_size() * std::sqrt(double(grid_.dim()));
     auto keep = [&](const std::array<int, 3>& cell) {
-      const Eigen::VectorXd x = grid_.cell_centre(cell);
+      const Point x = grid_.cell_centre(cell);
       const Eigen::Vector3d w = closest_on_triangle(x, a, b, c);
       return (x - (w(0) * a + w(1) * b + w(2) * c)).squaredNorm() <= reach * reach;
     };
     grid_.for_each(
         lo, hi,
         [&](int v) {
-          const Eigen::VectorXd x = V_.row(v).transpose();
+          const Point x = V_.row(v).transpose();
           const Eigen::Vector3d w = closest_on_triangle(x, a, b, c);
           if ((x - (w(0) * a + w(1) * b + w(2) * c)).squaredNorm() <= tol2_) fn(v);
         },
@@ -397,7 +398,7 @@ BoundaryConditions boundary_conditions(const Eigen::MatrixXd& V, const Eigen::Ma
   const Matcher match(V, vertices, rel_tol * diag);
   const double tol = match.tol();
   const std::string tol_text = "tolerance " + format_number(tol);
-  auto pos = [&](int c) -> Eigen::VectorXd { return H.C.row(c).transpose(); };
+  auto pos = [&](int c) -> Point { return H.C.row(c).transpose(); };
 
   // Weight index of each handle vertex that is a point handle (-1 otherwise).
   std::vector<int> point_weight(static_cast<size_t>(H.C.rows()), -1);
@@ -422,7 +423,7 @@ BoundaryConditions boundary_conditions(const Eigen::MatrixXd& V, const Eigen::Ma
   };
 
   for (int j = 0; j < num_points; ++j) {
-    const Eigen::VectorXd p = pos(H.P(j));
+    const Point p = pos(H.P(j));
     const int v = match.nearest(p);
     if (v < 0) {
       const auto [nearest, dist] = match.nearest_anywhere(p);
@@ -438,7 +439,7 @@ BoundaryConditions boundary_conditions(const Eigen::MatrixXd& V, const Eigen::Ma
     const std::string name = H.describe(j);
     check_index(H.BE(i, 0), H.C.rows(), name);
     check_index(H.BE(i, 1), H.C.rows(), name);
-    const Eigen::VectorXd a = pos(H.BE(i, 0)), b = pos(H.BE(i, 1));
+    const Point a = pos(H.BE(i, 0)), b = pos(H.BE(i, 1));
     const double length = (b - a).norm();
     if (!(length > tol)) {
       throw InvalidInput(name + " has zero length: its joints " + std::to_string(H.BE(i, 0)) +
@@ -456,8 +457,8 @@ BoundaryConditions boundary_conditions(const Eigen::MatrixXd& V, const Eigen::Ma
 
   // Snaps a cage-edge parameter to an endpoint when the vertex is within tolerance of it,
   // so cage corners get exactly the point handle's values.
-  auto edge_values = [&](int v, double t, const Eigen::VectorXd& a, const Eigen::VectorXd& b) {
-    const Eigen::VectorXd x = V.row(v).transpose();
+  auto edge_values = [&](int v, double t, const Point& a, const Point& b) {
+    const Point x = V.row(v).transpose();
     if ((x - a).squaredNorm() <= match.tol2()) return 0.0;
     if ((x - b).squaredNorm() <= match.tol2()) return 1.0;
     return t;
@@ -466,7 +467,7 @@ BoundaryConditions boundary_conditions(const Eigen::MatrixXd& V, const Eigen::Ma
   for (Eigen::Index e = 0; e < H.CE.rows(); ++e) {
     const std::string name = "cage edge " + std::to_string(e);
     const int ja = cage_weight(H.CE(e, 0), name), jb = cage_weight(H.CE(e, 1), name);
-    const Eigen::VectorXd a = pos(H.CE(e, 0)), b = pos(H.CE(e, 1));
+    const Point a = pos(H.CE(e, 0)), b = pos(H.CE(e, 1));
     const size_t before = claims.size();
     match.along_segment(a, b, [&](int v, double t) {
       const double s = edge_values(v, t, a, b);
@@ -483,7 +484,7 @@ BoundaryConditions boundary_conditions(const Eigen::MatrixXd& V, const Eigen::Ma
   for (Eigen::Index f = 0; f < H.CF.rows(); ++f) {
     const std::string name = "cage triangle " + std::to_string(f);
     std::array<int, 3> corner, weight;
-    std::array<Eigen::VectorXd, 3> x;
+    std::array<Point, 3> x;
     for (int k = 0; k < 3; ++k) {
       corner[k] = H.CF(f, k);
       weight[k] = cage_weight(corner[k], name);
@@ -493,7 +494,7 @@ BoundaryConditions boundary_conditions(const Eigen::MatrixXd& V, const Eigen::Ma
                          std::pow((x[1] - x[0]).dot(x[2] - x[0]), 2);
     if (!(area2 > 0.0)) throw InvalidInput(name + " is degenerate (zero area)");
     match.on_triangle(x[0], x[1], x[2], [&](int v) {
-      const Eigen::VectorXd p = V.row(v).transpose();
+      const Point p = V.row(v).transpose();
       Claim& c = claim(v);
       // On a corner or an edge, take the same values a point handle or cage edge would.
       for (int k = 0; k < 3; ++k) {
@@ -505,8 +506,8 @@ BoundaryConditions boundary_conditions(const Eigen::MatrixXd& V, const Eigen::Ma
       int best_edge = -1;
       double best_d2 = match.tol2(), best_t = 0.0;
       for (int k = 0; k < 3; ++k) {
-        const Eigen::VectorXd& a = x[k];
-        const Eigen::VectorXd& b = x[(k + 1) % 3];
+        const Point& a = x[k];
+        const Point& b = x[(k + 1) % 3];
         const double t = segment_parameter(p, a, b);
         const double d2 = (p - (a + t * (b - a))).squaredNorm();
         if (d2 <= best_d2) {

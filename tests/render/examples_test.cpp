@@ -1,6 +1,8 @@
 // The bundled examples: valid meshes, handles exactly on vertices, the shapes promised.
 #include <gtest/gtest.h>
 
+#include <iostream>
+
 #include <Eigen/Dense>
 #include <algorithm>
 #include <array>
@@ -50,16 +52,18 @@ int components(int n, const std::map<Edge, int>& edges) {
   return count;
 }
 
-// Vertices by their grid index (coordinates / h rounded); checks they sit on the grid.
+// Vertices on grid points, by their grid index (coordinates / h); off-grid vertices (moved
+// onto a curved outline) are left out.
 std::map<std::array<long, 3>, int> grid_index(const bbw::Example& ex) {
   std::map<std::array<long, 3>, int> index;
   for (Eigen::Index v = 0; v < ex.V.rows(); ++v) {
     std::array<long, 3> key{0, 0, 0};
+    bool on_grid = true;
     for (int d = 0; d < ex.V.cols(); ++d) {
       key[d] = std::lround(ex.V(v, d) / ex.h);
-      EXPECT_EQ(ex.V(v, d), static_cast<double>(key[d]) * ex.h) << "vertex " << v << " off grid";
+      on_grid &= ex.V(v, d) == static_cast<double>(key[d]) * ex.h;
     }
-    EXPECT_TRUE(index.emplace(key, static_cast<int>(v)).second) << "duplicate vertex " << v;
+    if (on_grid) EXPECT_TRUE(index.emplace(key, static_cast<int>(v)).second) << "duplicate " << v;
   }
   return index;
 }
@@ -117,12 +121,24 @@ void expect_valid_handles(const bbw::Example& ex) {
   }
 }
 
-// Triangles: counter-clockwise right isosceles of area h^2/2; a manifold disc (every
-// boundary vertex on exactly two boundary edges, Euler characteristic 1, connected).
-void expect_valid_triangle_mesh(const bbw::Example& ex) {
+double min_angle_degrees(const Eigen::Vector2d& a, const Eigen::Vector2d& b,
+                         const Eigen::Vector2d& c) {
+  auto angle = [](const Eigen::Vector2d& u, const Eigen::Vector2d& v) {
+    return std::atan2(std::abs(u.x() * v.y() - u.y() * v.x()), u.dot(v)) * 180.0 / M_PI;
+  };
+  return std::min({angle(b - a, c - a), angle(c - b, a - b), angle(a - c, b - c)});
+}
+
+// Triangles: counter-clockwise, no slivers, those on grid points right isosceles of area
+// h^2/2; a manifold disc (every boundary vertex on exactly two boundary edges, Euler
+// characteristic 1, connected); every vertex off the grid on the boundary.
+void expect_valid_triangle_mesh(const bbw::Example& ex, double min_angle) {
   ASSERT_EQ(ex.V.cols(), 2);
   ASSERT_EQ(ex.T.cols(), 3);
   ASSERT_GT(ex.T.rows(), 0);
+  const auto index = grid_index(ex);
+  std::vector<char> on_grid(ex.V.rows(), 0);
+  for (const auto& [key, v] : index) on_grid[v] = 1;
   std::vector<char> used(ex.V.rows(), 0);
   for (Eigen::Index t = 0; t < ex.T.rows(); ++t) {
     for (int k = 0; k < 3; ++k) {
@@ -133,7 +149,10 @@ void expect_valid_triangle_mesh(const bbw::Example& ex) {
     const Eigen::Vector2d a = ex.V.row(ex.T(t, 0)), b = ex.V.row(ex.T(t, 1)),
                           c = ex.V.row(ex.T(t, 2));
     const double area = 0.5 * ((b - a).x() * (c - a).y() - (b - a).y() * (c - a).x());
-    EXPECT_NEAR(area, 0.5 * ex.h * ex.h, 1e-9 * ex.h * ex.h) << "triangle " << t;
+    EXPECT_GT(area, 0) << "triangle " << t;
+    EXPECT_GE(min_angle_degrees(a, b, c), min_angle) << "triangle " << t;
+    if (on_grid[ex.T(t, 0)] && on_grid[ex.T(t, 1)] && on_grid[ex.T(t, 2)])
+      EXPECT_NEAR(area, 0.5 * ex.h * ex.h, 1e-9 * ex.h * ex.h) << "triangle " << t;
   }
   EXPECT_TRUE(std::all_of(used.begin(), used.end(), [](char u) { return u; }));
   const auto edges = edge_counts(ex.T);
@@ -150,8 +169,10 @@ void expect_valid_triangle_mesh(const bbw::Example& ex) {
       ++boundary_degree[e.second];
     }
   }
-  for (Eigen::Index v = 0; v < ex.V.rows(); ++v)
+  for (Eigen::Index v = 0; v < ex.V.rows(); ++v) {
     EXPECT_TRUE(boundary_degree[v] == 0 || boundary_degree[v] == 2) << "pinched vertex " << v;
+    EXPECT_TRUE(on_grid[v] || boundary_degree[v] > 0) << "interior vertex " << v << " off grid";
+  }
   EXPECT_EQ(components(static_cast<int>(ex.V.rows()), edges), 1);
   EXPECT_EQ(ex.V.rows() - static_cast<Eigen::Index>(edges.size()) + ex.T.rows(), 1);
 }
@@ -206,7 +227,32 @@ TEST(Examples, GingerbreadMeshIsAValidDisc) {
   const bbw::Example ex = bbw::make_example("gingerbread");
   EXPECT_GE(ex.V.rows(), 3000);
   EXPECT_LE(ex.V.rows(), 6000);
-  expect_valid_triangle_mesh(ex);
+  expect_valid_triangle_mesh(ex, 15.0);
+  expect_valid_triangle_mesh(bbw::make_example("gingerbread", 2), 12.0);
+}
+
+// The outline is smooth: consecutive boundary edges turn by little (a staircase or sawtooth
+// from the grid would turn by 45 or 90 degrees).
+TEST(Examples, GingerbreadOutlineIsSmooth) {
+  const bbw::Example ex = bbw::make_example("gingerbread");
+  std::map<int, std::vector<int>> next;  // boundary edges, directed as in their triangle
+  const auto edges = edge_counts(ex.T);
+  for (Eigen::Index t = 0; t < ex.T.rows(); ++t)
+    for (int k = 0; k < 3; ++k) {
+      const int a = ex.T(t, k), b = ex.T(t, (k + 1) % 3);
+      if (edges.at(sorted_edge(a, b)) == 1) next[a].push_back(b);
+    }
+  double worst = 0;
+  for (const auto& [a, bs] : next) {
+    ASSERT_EQ(bs.size(), 1u);
+    const int b = bs[0];
+    ASSERT_EQ(next.at(b).size(), 1u);
+    const int c = next.at(b)[0];
+    const Eigen::Vector2d u = ex.V.row(b) - ex.V.row(a), w = ex.V.row(c) - ex.V.row(b);
+    worst = std::max(worst, std::atan2(std::abs(u.x() * w.y() - u.y() * w.x()), u.dot(w)));
+  }
+  EXPECT_LT(worst * 180.0 / M_PI, 40.0);
+  std::cout << "max turn " << worst * 180.0 / M_PI << "\n";
 }
 
 TEST(Examples, GingerbreadHandlesOnVerticesAndInside) {
@@ -234,13 +280,14 @@ TEST(Examples, GingerbreadRefinesByFour) {
 
 TEST(Examples, GingerbreadIsMirrorSymmetric) {
   const bbw::Example ex = bbw::make_example("gingerbread");
-  const auto index = grid_index(ex);
+  std::map<std::pair<double, double>, int> at;
+  for (Eigen::Index v = 0; v < ex.V.rows(); ++v) at[{ex.V(v, 0), ex.V(v, 1)}] = static_cast<int>(v);
+  ASSERT_EQ(static_cast<Eigen::Index>(at.size()), ex.V.rows());
   std::vector<int> mirror(ex.V.rows());
   for (Eigen::Index v = 0; v < ex.V.rows(); ++v) {
-    Eigen::RowVectorXd p = ex.V.row(v);
-    p(0) = -p(0);
-    mirror[v] = vertex_at(ex, index, p);
-    ASSERT_GE(mirror[v], 0) << "vertex " << v;
+    const auto it = at.find({-ex.V(v, 0), ex.V(v, 1)});
+    ASSERT_NE(it, at.end()) << "vertex " << v << " has no mirror image";
+    mirror[v] = it->second;
   }
   std::set<std::array<int, 3>> tris, mirrored;
   for (Eigen::Index t = 0; t < ex.T.rows(); ++t) {
@@ -313,7 +360,8 @@ TEST(Examples, BarMeshAndHandles) {
   EXPECT_DOUBLE_EQ(ex.V.col(0).maxCoeff(), 2.0);
   EXPECT_DOUBLE_EQ(ex.V.col(1).minCoeff(), -0.5);
   EXPECT_DOUBLE_EQ(ex.V.col(1).maxCoeff(), 0.5);
-  expect_valid_triangle_mesh(ex);
+  expect_valid_triangle_mesh(ex, 45.0 - 1e-9);
+  EXPECT_EQ(static_cast<Eigen::Index>(grid_index(ex).size()), ex.V.rows());  // all on the grid
   EXPECT_EQ(ex.H.P.size(), 3);
   EXPECT_EQ(ex.H.BE.rows(), 0);
   expect_valid_handles(ex);
@@ -327,6 +375,7 @@ TEST(Examples, Bar3dTetsArePositiveAndConforming) {
   ASSERT_EQ(ex.V.cols(), 3);
   ASSERT_EQ(ex.T.cols(), 4);
   EXPECT_EQ(ex.T.rows(), 40 * 10 * 4 * 6);
+  EXPECT_EQ(static_cast<Eigen::Index>(grid_index(ex).size()), ex.V.rows());  // all on the grid
   double total = 0;
   for (Eigen::Index t = 0; t < ex.T.rows(); ++t) {
     const double vol = tet_volume(ex, t);

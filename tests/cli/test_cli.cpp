@@ -1,0 +1,159 @@
+// The bbw command line end to end: outputs, reports, exit codes, refusals.
+#include <gtest/gtest.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+#include "bbw/examples.hpp"
+#include "bbw/io.hpp"
+
+namespace fs = std::filesystem;
+
+namespace {
+
+struct CliRun {
+  int code;
+  std::string err;
+};
+
+// Runs the bbw binary with arguments, capturing stderr.
+CliRun run_bbw(const std::string& args, const fs::path& dir) {
+  const fs::path err = dir / "stderr.txt";
+  const std::string cmd = std::string(BBW_CLI) + " " + args + " 2> " + err.string() + " > " +
+                          (dir / "stdout.txt").string();
+  const int status = std::system(cmd.c_str());
+  std::ifstream f(err);
+  std::stringstream ss;
+  ss << f.rdbuf();
+  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, ss.str()};
+}
+
+class Cli : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = fs::temp_directory_path() /
+           ("bbw-cli-" + std::to_string(::getpid()) + "-" +
+            ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    fs::create_directories(dir_);
+    // A planar bar mesh (OBJ, z = 0) and its three point handles (TGF).
+    const bbw::Example ex = bbw::make_example("bar");
+    Eigen::MatrixXd V3 = Eigen::MatrixXd::Zero(ex.V.rows(), 3);
+    V3.leftCols(2) = ex.V;
+    bbw::write_obj((dir_ / "bar.obj").string(), V3, ex.T);
+    std::ofstream tgf(dir_ / "bar.tgf");
+    for (Eigen::Index j = 0; j < ex.H.P.size(); ++j)
+      tgf << j + 1 << " " << ex.H.C(ex.H.P[j], 0) << " " << ex.H.C(ex.H.P[j], 1) << " 0\n";
+    tgf << "#\n#\n";
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+  std::string p(const std::string& name) const { return (dir_ / name).string(); }
+  fs::path dir_;
+};
+
+TEST_F(Cli, WeightsWritesDmatAndReport) {
+  const CliRun r = run_bbw("weights " + p("bar.obj") + " " + p("bar.tgf") + " -o " + p("W.dmat") +
+                            " --normalize none --report " + p("report.json"),
+                        dir_);
+  ASSERT_EQ(r.code, 0) << r.err;
+  const Eigen::MatrixXd W = bbw::read_dmat(p("W.dmat"));
+  EXPECT_EQ(W.rows(), 451);
+  EXPECT_EQ(W.cols(), 3);
+  EXPECT_GE(W.minCoeff(), 0.0);
+  EXPECT_LE(W.maxCoeff(), 1.0);
+  std::ifstream f(p("report.json"));
+  const nlohmann::json j = nlohmann::json::parse(f);
+  EXPECT_EQ(j["status"], "converged");
+  EXPECT_EQ(j["per_handle"].size(), 3u);
+  EXPECT_LE(j["max_kkt"].get<double>(), 1e-8);
+  EXPECT_EQ(j["vertices"], 451);
+  EXPECT_TRUE(j["timings"].contains("total_s"));
+}
+
+TEST_F(Cli, CsvAndBinaryDmatAgree) {
+  ASSERT_EQ(
+      run_bbw("weights " + p("bar.obj") + " " + p("bar.tgf") + " -o " + p("W.dmat") + " --binary",
+              dir_)
+          .code,
+      0);
+  ASSERT_EQ(
+      run_bbw("weights " + p("bar.obj") + " " + p("bar.tgf") + " -o " + p("W.csv"), dir_).code, 0);
+  const Eigen::MatrixXd W = bbw::read_dmat(p("W.dmat"));
+  std::ifstream f(p("W.csv"));
+  std::string line;
+  int rows = 0;
+  while (std::getline(f, line)) {
+    std::stringstream ss(line);
+    std::string cell;
+    int c = 0;
+    while (std::getline(ss, cell, ',')) EXPECT_EQ(std::stod(cell), W(rows, c++));
+    EXPECT_EQ(c, 3);
+    ++rows;
+  }
+  EXPECT_EQ(rows, 451);
+}
+
+TEST_F(Cli, BadInputExitsTwoAndWritesNothing) {
+  std::ofstream(p("broken.obj")) << "v 0 0 0\nv 1 0 0\nf 1 2 7\n";
+  const CliRun r =
+      run_bbw("weights " + p("broken.obj") + " " + p("bar.tgf") + " -o " + p("W.dmat"), dir_);
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("broken.obj"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(p("W.dmat")));
+}
+
+TEST_F(Cli, HandleOffTheMeshIsAnError) {
+  std::ofstream(p("off.tgf")) << "1 0 0 0\n2 5 5 0\n#\n#\n";
+  const CliRun r =
+      run_bbw("weights " + p("bar.obj") + " " + p("off.tgf") + " -o " + p("W.dmat"), dir_);
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("handle"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(p("W.dmat")));
+}
+
+TEST_F(Cli, RefusesToOverwriteAnInput) {
+  const CliRun r =
+      run_bbw("weights " + p("bar.obj") + " " + p("bar.tgf") + " -o " + p("bar.tgf"), dir_);
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("overwrite"), std::string::npos) << r.err;
+}
+
+TEST_F(Cli, NotConvergedExitsThreeWithoutWeights) {
+  const CliRun r = run_bbw("weights " + p("bar.obj") + " " + p("bar.tgf") + " -o " + p("W.dmat") +
+                            " --max-iter 1 --admm 0 --tol 1e-15 --report " + p("r.json"),
+                        dir_);
+  EXPECT_EQ(r.code, 3) << r.err;
+  EXPECT_FALSE(fs::exists(p("W.dmat")));
+  EXPECT_TRUE(fs::exists(p("r.json")));
+}
+
+TEST_F(Cli, UsageErrorExitsOne) {
+  EXPECT_EQ(run_bbw("weights", dir_).code, 1);
+  EXPECT_EQ(run_bbw("frobnicate", dir_).code, 1);
+  EXPECT_EQ(run_bbw("weights a b -o c --normalize sideways", dir_).code, 1);
+}
+
+TEST_F(Cli, BenchPrintsJsonWithRatio) {
+  ASSERT_EQ(run_bbw("bench weights " + p("bar.obj") + " " + p("bar.tgf"), dir_).code, 0);
+  std::ifstream f(dir_ / "stdout.txt");
+  std::string line, last;
+  while (std::getline(f, line))
+    if (!line.empty()) last = line;
+  const nlohmann::json j = nlohmann::json::parse(last);
+  EXPECT_GT(j["ratio"].get<double>(), 0.0);
+  EXPECT_GT(j["unconstrained_s"].get<double>(), 0.0);
+  EXPECT_EQ(j["status"], "converged");
+}
+
+TEST_F(Cli, DemoWritesWeightsAndPicture) {
+  const CliRun r = run_bbw("demo -o " + p("demo"), dir_);
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_TRUE(fs::exists(p("demo/weights.png")));
+  EXPECT_GT(fs::file_size(p("demo/weights.png")), 1000u);
+  const Eigen::MatrixXd W = bbw::read_dmat(p("demo/weights.dmat"));
+  for (Eigen::Index i = 0; i < W.rows(); ++i) ASSERT_NEAR(W.row(i).sum(), 1.0, 1e-12);
+}
+
+}  // namespace
