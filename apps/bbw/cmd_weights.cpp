@@ -29,6 +29,7 @@ nlohmann::json report_json(const Rig* rig, const Eigen::MatrixXd& V, const Eigen
   j["normalize"] = to_string(opt.normalize);
   j["tol"] = opt.tol;
   j["threads"] = res.threads;
+  j["admm_iterations"] = res.admm_iterations;
   j["status"] = to_string(res.status);
   j["max_kkt"] = res.kkt;
   j["partition_error"] = res.partition_error;
@@ -128,6 +129,7 @@ int run_bench_weights(const BenchWeightsArgs& a) {
   int max_iter = 0, threads = 1;
   long total_iter = 0;
   double warm = 0.0, active = 0.0;
+  int admm_run = 0;
   SolveStatus status = SolveStatus::converged;
   for (int r = 0; r < a.repeat; ++r) {
     const UnconstrainedResult u =
@@ -146,6 +148,7 @@ int run_bench_weights(const BenchWeightsArgs& a) {
       total_iter += h.iterations;
     }
     warm = res.timings.warm_start;
+    admm_run = res.admm_iterations;
     active = res.timings.active_set;
     std::fprintf(stderr, "run %d: unconstrained %.4f s, bbw %.4f s (%s)\n", r + 1, u.seconds_solve,
                  t, res.brief_report().c_str());
@@ -164,7 +167,7 @@ int run_bench_weights(const BenchWeightsArgs& a) {
                       {"bbw_s", best_bbw},
                       {"ratio", best_bbw / best_unc},
                       {"total_iterations", total_iter},
-                      {"admm_iterations", a.options.admm_iterations},
+                      {"admm_iterations", admm_run},
                       {"warm_start_s", warm},
                       {"active_set_s", active}};
   std::printf("%s\n", j.dump().c_str());

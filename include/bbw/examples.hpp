@@ -21,8 +21,8 @@
 //   "gingerbread"  (the default) a 2D gingerbread figure about 1.9 tall (y up) and 1.5 wide,
 //       centred on x = 0: head, body, two arms, two legs. The legs are parallel and close
 //       in space (a gap of 5 h) but far apart along the shape: the shape-aware test.
-//       The outline is the smooth union of discs and capsules. h = 0.02: 3,578 vertices,
-//       6,602 triangles (refine multiplies the resolution: about refine^2 times as many).
+//       The outline is the smooth union of discs and capsules. h = 0.02: 3,655 vertices,
+//       6,770 triangles (refine multiplies the resolution: about refine^2 times as many).
 //       Handles, in weight order (points then bones, "left" is -x, the viewer's left):
 //         points: "head", "left hand", "right hand"
 //         bones:  "spine" (pelvis -> neck, vertical),

@@ -19,7 +19,8 @@ struct BoxQpOptions {
   int threads = 0;     // 0: hardware threads
   // ADMM iterations on all columns at once before the exact active-set phase (one
   // factorisation of A + rho I serves them all); 0 disables it.
-  int admm_iterations = 0;
+  int admm_iterations = 0;     // at most this many
+  double admm_tol = 1e-5;      // stop when max |x - z| over all columns is below
   double admm_rho = 0.0;  // 0: automatic, admm_rho_scale * mean(diag A)
   double admm_rho_scale = 1e-3;
   std::atomic<bool>* cancel = nullptr;       // set to stop early (status cancelled)
@@ -33,6 +34,7 @@ struct BoxQpResult {
   double seconds_analyse = 0.0;       // ordering
   double seconds_warm = 0.0;          // unconstrained / ADMM warm start
   double seconds_active_set = 0.0;    // exact phase
+  int admm_iterations = 0;            // ADMM iterations run
   int threads = 1;
 };
 

@@ -29,10 +29,11 @@ struct BbwOptions {
   double tol = 1e-8;   // KKT relative residual accepted (see kkt_residual)
   int max_iter = 200;  // active-set iterations per handle
   int threads = 0;     // worker threads over handles; 0: all hardware threads
-  // ADMM iterations on all handles at once (one shared factorisation) to predict the
-  // active sets before the exact phase; 0 starts from the unconstrained solution.
-  int admm_iterations = 300;
-  double admm_rho_scale = 0.0;  // rho = scale * mean(diag Q_ff); 0: 3e-4 in 2D, 1e-3 in 3D
+  // At most this many (Anderson-accelerated) ADMM iterations on all handles at once, with
+  // one shared factorisation, to predict the active sets before the exact phase; they stop
+  // once max |x - z| <= 1e-5. 0 starts from the unconstrained solution.
+  int admm_iterations = 500;
+  double admm_rho_scale = 3e-3;  // ADMM penalty rho = scale * mean(diag Q_ff)
   ProgressFn progress;
   // True when the options are usable; otherwise false and *why says what is wrong.
   bool is_valid(std::string* why) const;
@@ -71,7 +72,8 @@ struct BbwResult {
   double kkt = 0.0;                             // max KKT residual over handles
   double partition_error = 0.0;                 // max |sum_j W(i,j) - 1|
   BbwTimings timings;
-  int threads = 1;  // threads actually used
+  int threads = 1;          // threads actually used
+  int admm_iterations = 0;  // ADMM iterations actually run
   bool ok() const { return status == SolveStatus::converged; }
   // One line for a CLI, e.g. "converged: 20 handles, max KKT 3.1e-10, 41 iterations".
   std::string brief_report() const;

@@ -266,15 +266,16 @@ double gingerbread_sdf(double x, double y) {
   const double body = capsule(x, y, 0, 6, 0, -6, 15);
   double arms = 1e300, legs = 1e300;
   for (double side : {-1.0, 1.0}) {
-    arms = std::min(
-        {arms, capsule(x, y, side * 6, 10, side * 30, 2, 6), disc(x, y, side * 30, 2, 7.5)});
+    arms = std::min(arms, smooth_min(capsule(x, y, side * 6, 10, side * 30, 2, 6),
+                                     disc(x, y, side * 30, 2, 7.5), 3));
     const double leg = capsule(x, y, side * 9, -13, side * 9, -43, 6.5);
     const double foot = capsule(x, y, side * 9, -43, side * 13, -45, 6.5);
-    legs = std::min(legs, smooth_min(leg, foot, 5));
+    // Smooth even between the legs: rounds the top of the gap without narrowing it.
+    legs = smooth_min(legs, smooth_min(leg, foot, 4), 3);
   }
   double d = smooth_min(body, head, 6);
-  d = smooth_min(d, arms, 6);
-  return smooth_min(d, legs, 5);
+  d = smooth_min(d, arms, 5);
+  return smooth_min(d, legs, 4);
 }
 
 Handles no_handles(int dim) {

@@ -4,6 +4,7 @@
 #include "bbw/fem.hpp"
 
 #include <Eigen/Dense>
+#include <algorithm>
 #include <cmath>
 #include <string>
 #include <vector>
@@ -66,7 +67,8 @@ Eigen::SparseMatrix<double> cotmatrix_dim(const Eigen::MatrixXd& V, const Eigen:
   constexpr int kCorners = Dim + 1;
   constexpr int kPairs = kCorners * Dim / 2;
   const Eigen::Index m = T.rows();
-  std::vector<Triplet> triplets(static_cast<size_t>(m) * kPairs * 4);
+  // Element e writes only its own kPairs slots: the loop is independent per element.
+  std::vector<double> pair_value(static_cast<size_t>(m) * kPairs);
   for (Eigen::Index e = 0; e < m; ++e) {
     const Eigen::Matrix<double, Dim, Dim> E = edge_matrix<Dim>(V, T, e);
     const double det = E.determinant();
@@ -82,7 +84,7 @@ Eigen::SparseMatrix<double> cotmatrix_dim(const Eigen::MatrixXd& V, const Eigen:
     }
     G.row(0) = -G.bottomRows(Dim).colwise().sum();
     const double scale = 1.0 / (factorial<Dim>() * std::abs(det));
-    size_t slot = static_cast<size_t>(e) * kPairs * 4;
+    size_t slot = static_cast<size_t>(e) * kPairs;
     for (int i = 0; i < kCorners; ++i) {
       for (int j = i + 1; j < kCorners; ++j) {
         const double c = -G.row(i).dot(G.row(j)) * scale;  // L_ij contribution
@@ -90,17 +92,35 @@ Eigen::SparseMatrix<double> cotmatrix_dim(const Eigen::MatrixXd& V, const Eigen:
           throw InvalidInput("cotmatrix: degenerate " + element_label(T, e) +
                              " (zero measure); reject it with validate_domain");
         }
-        const int vi = T(e, i);
-        const int vj = T(e, j);
-        triplets[slot++] = Triplet(vi, vj, c);
-        triplets[slot++] = Triplet(vj, vi, c);
-        triplets[slot++] = Triplet(vi, vi, -c);
-        triplets[slot++] = Triplet(vj, vj, -c);
+        pair_value[slot++] = c;
       }
     }
   }
-  Eigen::SparseMatrix<double> L(V.rows(), V.rows());
-  L.setFromTriplets(triplets.begin(), triplets.end());
+  // Assemble S with each off-diagonal once (upper triangle) and half the diagonal, then
+  // L = S + S^T: a quarter of the triplets, and L is bitwise symmetric.
+  const Eigen::Index n = V.rows();
+  Eigen::VectorXd diagonal = Eigen::VectorXd::Zero(n);
+  std::vector<Triplet> triplets;
+  triplets.reserve(pair_value.size() + static_cast<size_t>(n));
+  for (Eigen::Index e = 0; e < m; ++e) {
+    size_t slot = static_cast<size_t>(e) * kPairs;
+    for (int i = 0; i < kCorners; ++i) {
+      for (int j = i + 1; j < kCorners; ++j) {
+        const double c = pair_value[slot++];
+        const int vi = T(e, i), vj = T(e, j);
+        triplets.emplace_back(std::min(vi, vj), std::max(vi, vj), c);
+        diagonal(vi) -= c;
+        diagonal(vj) -= c;
+      }
+    }
+  }
+  for (Eigen::Index i = 0; i < n; ++i) {
+    if (diagonal(i) != 0.0) triplets.emplace_back(i, i, 0.5 * diagonal(i));
+  }
+  Eigen::SparseMatrix<double> S(n, n);
+  S.setFromTriplets(triplets.begin(), triplets.end());
+  const Eigen::SparseMatrix<double> St = S.transpose();
+  Eigen::SparseMatrix<double> L = S + St;
   return L;
 }
 

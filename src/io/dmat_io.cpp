@@ -13,8 +13,8 @@ namespace bbw {
 namespace {
 
 // Parses a "cols rows" line.
-void parse_dims(const std::string& path, long line_number, std::string_view line,
-                long long& cols, long long& rows) {
+void parse_dims(const std::string& path, long line_number, std::string_view line, long long& cols,
+                long long& rows) {
   std::vector<std::string_view> tok;
   io::split(line, tok);
   if (tok.size() != 2) {
@@ -37,18 +37,22 @@ Eigen::MatrixXd read_binary_dmat(const std::string& path, std::string_view data,
                                  io::LineCursor& lines) {
   std::string_view line;
   if (!lines.next(line)) {
-    throw ParseError(path, lines.line_number() + 1, "binary DMAT: missing the \"#cols #rows\" line");
+    throw ParseError(path, lines.line_number() + 1,
+                     "binary DMAT: missing the \"#cols #rows\" line");
   }
   long long cols = 0, rows = 0;
   parse_dims(path, lines.line_number(), line, cols, rows);
   const std::size_t available = data.size() - lines.position();
-  // rows and cols are below 2^31, so the product cannot overflow 64 bits.
+  // rows and cols are below 2^31: the product fits in 64 bits, its byte count may not.
   const unsigned long long count = static_cast<unsigned long long>(rows) * cols;
-  if (count > available / 8 || count * 8 != available) {
+  const bool too_short = count > available / 8;
+  if (too_short || count * 8 != available) {
+    const std::string needed =
+        count <= (1ull << 60) ? std::to_string(count * 8) : std::to_string(count) + " x 8";
     throw ParseError(path, 0,
-                     "binary DMAT of " + size_text(rows, cols) + " needs " +
-                         std::to_string(count * 8) + " bytes of data but the file has " +
-                         std::to_string(available) + (count * 8 > available ? " (truncated)" : ""));
+                     "binary DMAT of " + size_text(rows, cols) + " needs " + needed +
+                         " bytes of data but the file has " + std::to_string(available) +
+                         (too_short ? " (truncated)" : ""));
   }
   Eigen::MatrixXd W(rows, cols);
   const char* p = data.data() + lines.position();

@@ -221,7 +221,9 @@ long long parse_integer(std::string_view token, const std::string& file, long li
   throw ParseError(file, line, what + ": expected an integer, got " + quote(token));
 }
 
-bool host_is_little_endian() { return std::endian::native == std::endian::little; }
+bool host_is_little_endian() {
+  return std::endian::native == std::endian::little;
+}
 
 void reverse_bytes(unsigned char* p, std::size_t n) {
   for (std::size_t i = 0; i < n / 2; ++i) std::swap(p[i], p[n - 1 - i]);
@@ -233,7 +235,9 @@ namespace bbw {
 
 namespace {
 
-std::string errno_text(int err) { return std::strerror(err); }
+std::string errno_text(int err) {
+  return std::strerror(err);
+}
 
 // Writes all of `contents` to fd; returns 0 or the errno of the failure.
 int write_all(int fd, const std::string& contents) {
@@ -274,8 +278,8 @@ void write_file_atomic(const std::string& path, const std::string& contents) {
     if (fd < 0 && errno != EEXIST) break;
   }
   if (fd < 0) {
-    throw Error("cannot write '" + path + "': cannot create a temporary file in '" +
-                dir.string() + "': " + errno_text(errno));
+    throw Error("cannot write '" + path + "': cannot create a temporary file in '" + dir.string() +
+                "': " + errno_text(errno));
   }
 
   int err = write_all(fd, contents);

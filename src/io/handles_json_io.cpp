@@ -88,8 +88,9 @@ class JsonHandlesReader {
   void check_keys(const json& obj, const std::string& at,
                   std::initializer_list<const char*> allowed) const {
     for (auto it = obj.begin(); it != obj.end(); ++it) {
-      const bool ok = it.key() == "comment" || std::any_of(allowed.begin(), allowed.end(),
-                                                           [&](const char* k) { return it.key() == k; });
+      const bool ok =
+          it.key() == "comment" ||
+          std::any_of(allowed.begin(), allowed.end(), [&](const char* k) { return it.key() == k; });
       if (!ok) {
         std::string list;
         for (const char* k : allowed) {
@@ -233,7 +234,8 @@ class JsonHandlesReader {
     if (!closed && n < 2) {
       fail(at + ".vertices", "an open cage needs at least 2 vertices, got " + std::to_string(n));
     }
-    for (int k = 0; k + 1 < n; ++k) cage_edges_.insert(cage_edges_.end(), {first + k, first + k + 1});
+    for (int k = 0; k + 1 < n; ++k)
+      cage_edges_.insert(cage_edges_.end(), {first + k, first + k + 1});
     if (closed) cage_edges_.insert(cage_edges_.end(), {first + n - 1, first});
   }
 
@@ -280,7 +282,8 @@ class JsonHandlesReader {
     std::iota(root.begin(), root.end(), 0);
     auto find = [&](int a) {
       while (root[static_cast<std::size_t>(a)] != a) {
-        a = root[static_cast<std::size_t>(a)] = root[static_cast<std::size_t>(root[static_cast<std::size_t>(a)])];
+        a = root[static_cast<std::size_t>(a)] =
+            root[static_cast<std::size_t>(root[static_cast<std::size_t>(a)])];
       }
       return a;
     };
@@ -305,7 +308,8 @@ class JsonHandlesReader {
       }
       const int parent = joint_ref((*ends)[0], names, n, bat);
       const int child = joint_ref((*ends)[1], names, n, bat);
-      if (parent == child) fail(bat, "a bone joins joint " + joint_label(first, parent) + " to itself");
+      if (parent == child)
+        fail(bat, "a bone joins joint " + joint_label(first, parent) + " to itself");
       if (parent_bone[static_cast<std::size_t>(child)] >= 0) {
         fail(bat, "joint " + joint_label(first, child) + " already has a parent bone (bones[" +
                       std::to_string(parent_bone[static_cast<std::size_t>(child)]) +
@@ -383,8 +387,8 @@ class JsonHandlesReader {
     Handles H;
     H.C = Eigen::MatrixXd(np + nj, dim_);
     for (int i = 0; i < np + nj; ++i) {
-      const Point& p = i < np ? points_[static_cast<std::size_t>(i)]
-                              : joints_[static_cast<std::size_t>(i - np)];
+      const Point& p =
+          i < np ? points_[static_cast<std::size_t>(i)] : joints_[static_cast<std::size_t>(i - np)];
       for (int k = 0; k < dim_; ++k) H.C(i, k) = p.x[k];
     }
     H.P = Eigen::VectorXi::LinSpaced(np, 0, np - 1);
@@ -451,15 +455,16 @@ Handles read_handles_json(const std::string& path) {
   } catch (const json::parse_error& e) {
     // e.byte is 1-based; count the newlines before it.
     const std::size_t end = std::min<std::size_t>(e.byte > 0 ? e.byte - 1 : 0, text.size());
-    const long line = 1 + static_cast<long>(std::count(text.begin(),
-                                                       text.begin() + static_cast<std::ptrdiff_t>(end), '\n'));
+    const long line = 1 + static_cast<long>(std::count(
+                              text.begin(), text.begin() + static_cast<std::ptrdiff_t>(end), '\n'));
     throw ParseError(path, line, json_reason(e));
   } catch (const json::exception& e) {
     // E.g. "number overflow parsing '1e999'": no position is reported.
     const std::string what = e.what();
     const std::size_t bracket = what.find("] ");
-    throw ParseError(path, 0,
-                     "invalid JSON: " + (bracket == std::string::npos ? what : what.substr(bracket + 2)));
+    throw ParseError(
+        path, 0,
+        "invalid JSON: " + (bracket == std::string::npos ? what : what.substr(bracket + 2)));
   }
   Handles H;
   try {

@@ -48,7 +48,9 @@ std::size_t size_of(PlyType t) {
   return 8;
 }
 
-bool is_integer(PlyType t) { return t != PlyType::f32 && t != PlyType::f64; }
+bool is_integer(PlyType t) {
+  return t != PlyType::f32 && t != PlyType::f64;
+}
 
 struct PlyProperty {
   std::string name;
@@ -84,14 +86,22 @@ class BinaryReader {
     pos_ += n;
     if (swap_) reverse_bytes(b, n);
     switch (t) {
-      case PlyType::i8: return static_cast<double>(static_cast<std::int8_t>(b[0]));
-      case PlyType::u8: return static_cast<double>(b[0]);
-      case PlyType::i16: return static_cast<double>(load<std::int16_t>(b));
-      case PlyType::u16: return static_cast<double>(load<std::uint16_t>(b));
-      case PlyType::i32: return static_cast<double>(load<std::int32_t>(b));
-      case PlyType::u32: return static_cast<double>(load<std::uint32_t>(b));
-      case PlyType::f32: return static_cast<double>(load<float>(b));
-      case PlyType::f64: return load<double>(b);
+      case PlyType::i8:
+        return static_cast<double>(static_cast<std::int8_t>(b[0]));
+      case PlyType::u8:
+        return static_cast<double>(b[0]);
+      case PlyType::i16:
+        return static_cast<double>(load<std::int16_t>(b));
+      case PlyType::u16:
+        return static_cast<double>(load<std::uint16_t>(b));
+      case PlyType::i32:
+        return static_cast<double>(load<std::int32_t>(b));
+      case PlyType::u32:
+        return static_cast<double>(load<std::uint32_t>(b));
+      case PlyType::f32:
+        return static_cast<double>(load<float>(b));
+      case PlyType::f64:
+        return load<double>(b);
     }
     return 0.0;
   }
@@ -103,13 +113,20 @@ class BinaryReader {
     pos_ += n;
     if (swap_) reverse_bytes(b, n);
     switch (t) {
-      case PlyType::i8: return static_cast<std::int8_t>(b[0]);
-      case PlyType::u8: return b[0];
-      case PlyType::i16: return load<std::int16_t>(b);
-      case PlyType::u16: return load<std::uint16_t>(b);
-      case PlyType::i32: return load<std::int32_t>(b);
-      case PlyType::u32: return load<std::uint32_t>(b);
-      default: return 0;
+      case PlyType::i8:
+        return static_cast<std::int8_t>(b[0]);
+      case PlyType::u8:
+        return b[0];
+      case PlyType::i16:
+        return load<std::int16_t>(b);
+      case PlyType::u16:
+        return load<std::uint16_t>(b);
+      case PlyType::i32:
+        return load<std::int32_t>(b);
+      case PlyType::u32:
+        return load<std::uint32_t>(b);
+      default:
+        return 0;
     }
   }
 
@@ -178,7 +195,8 @@ PlyHeader parse_header(const std::string& path, LineCursor& lines) {
         const auto count_type = parse_type(tok[2]);
         const auto item_type = parse_type(tok[3]);
         if (!count_type || !item_type) {
-          throw ParseError(path, ln, "unknown property type " + quote(count_type ? tok[3] : tok[2]));
+          throw ParseError(path, ln,
+                           "unknown property type " + quote(count_type ? tok[3] : tok[2]));
         }
         if (!is_integer(*count_type)) {
           throw ParseError(path, ln, "list count type " + quote(tok[2]) + " is not an integer");
@@ -201,7 +219,8 @@ PlyHeader parse_header(const std::string& path, LineCursor& lines) {
         if (p.name == "y") e.y = index;
         if (p.name == "z") e.z = index;
       }
-      if (e.name == "face" && p.is_list && (p.name == "vertex_indices" || p.name == "vertex_index")) {
+      if (e.name == "face" && p.is_list &&
+          (p.name == "vertex_indices" || p.name == "vertex_index")) {
         if (!is_integer(p.type)) {
           throw ParseError(path, ln, "face indices of type " + quote(tok[3]) + " are not integers");
         }

@@ -179,8 +179,8 @@ TriMesh read_stl_binary(const std::string& path, std::string_view data) {
       for (std::size_t k = 0; k < 3; ++k) {
         p[k] = f32(base + 12 * c + 4 * k);
         if (!std::isfinite(p[k])) {
-          throw ParseError(path, 0,
-                           "triangle " + std::to_string(t) + " has a coordinate that is not finite");
+          throw ParseError(
+              path, 0, "triangle " + std::to_string(t) + " has a coordinate that is not finite");
         }
       }
       tris.push_back(merger.add(p));

@@ -18,13 +18,13 @@ using RowMajorD = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::R
 using RowMajorI = Eigen::Matrix<int, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
 
 Eigen::MatrixXd to_matrix(const std::vector<double>& values, Eigen::Index cols) {
-  return Eigen::Map<const RowMajorD>(values.data(),
-                                     static_cast<Eigen::Index>(values.size()) / cols, cols);
+  return Eigen::Map<const RowMajorD>(values.data(), static_cast<Eigen::Index>(values.size()) / cols,
+                                     cols);
 }
 
 Eigen::MatrixXi to_matrix(const std::vector<int>& values, Eigen::Index cols) {
-  return Eigen::Map<const RowMajorI>(values.data(),
-                                     static_cast<Eigen::Index>(values.size()) / cols, cols);
+  return Eigen::Map<const RowMajorI>(values.data(), static_cast<Eigen::Index>(values.size()) / cols,
+                                     cols);
 }
 
 bool equals_ignore_case(std::string_view a, std::string_view b) {
@@ -105,9 +105,9 @@ TetMesh read_medit(const std::string& path, std::string_view text) {
     }
     // A row takes at least two bytes; this bounds the allocation by the file's size.
     if (!io::fits(n, 2, cur.remaining_bytes() + 1)) {
-      throw ParseError(path, cur.line(),
-                       section + " declares " + std::to_string(n) +
-                           " rows but the file is too short for them");
+      throw ParseError(
+          path, cur.line(),
+          section + " declares " + std::to_string(n) + " rows but the file is too short for them");
     }
     return n;
   };
@@ -127,9 +127,9 @@ TetMesh read_medit(const std::string& path, std::string_view text) {
                                " but there are " + std::to_string(nv) + " vertices");
         }
         if (index < 1 || index > io::max_count) {
-          throw ParseError(path, cur.line(),
-                           what + " references vertex " + std::to_string(index) +
-                               " (indices start at 1)");
+          throw ParseError(
+              path, cur.line(),
+              what + " references vertex " + std::to_string(index) + " (indices start at 1)");
         }
         out.push_back(static_cast<int>(index));
       }
@@ -243,6 +243,7 @@ std::vector<long long> read_tetgen_header(const std::string& path, io::LineCurso
   for (std::size_t i = 0; i < tok.size(); ++i) {
     h[i] = io::parse_integer(tok[i], path, lines.line_number(), "header");
     if (h[i] < 0) throw ParseError(path, lines.line_number(), "header: negative value");
+    if (h[i] > io::max_count) throw ParseError(path, lines.line_number(), "header: value too large");
   }
   return h;
 }
@@ -257,9 +258,9 @@ void check_row_index(const std::string& path, long line, std::string_view token,
     }
     base = index;
   } else if (index != base + row) {
-    throw ParseError(path, line,
-                     what + ": expected index " + std::to_string(base + row) + ", got " +
-                         std::to_string(index));
+    throw ParseError(
+        path, line,
+        what + ": expected index " + std::to_string(base + row) + ", got " + std::to_string(index));
   }
 }
 
@@ -275,14 +276,13 @@ TetMesh read_tetgen(const std::string& node_path, const std::string& ele_path) {
     const long header_line = lines.line_number();
     nv = h[0];
     if (h[1] != 3) {
-      throw ParseError(node_path, header_line,
-                       "dimension must be 3, got " + std::to_string(h[1]));
+      throw ParseError(node_path, header_line, "dimension must be 3, got " + std::to_string(h[1]));
     }
     if (h[3] > 1) throw ParseError(node_path, header_line, "boundary marker flag must be 0 or 1");
     if (nv > io::max_count || !io::fits(nv, 2, lines.remaining_bytes() + 1)) {
-      throw ParseError(node_path, header_line,
-                       "header declares " + std::to_string(nv) +
-                           " points but the file is too short for them");
+      throw ParseError(
+          node_path, header_line,
+          "header declares " + std::to_string(nv) + " points but the file is too short for them");
     }
     const std::size_t columns = static_cast<std::size_t>(4 + h[2] + h[3]);
     std::vector<double> xyz;
@@ -385,9 +385,8 @@ TetMesh read_tet_mesh(const std::string& path) {
   if (ext == ".mesh") return read_medit(path, io::read_file(path));
   if (ext == ".node") return read_tetgen(path, tetgen_sibling(path, ".ele"));
   if (ext == ".ele") return read_tetgen(tetgen_sibling(path, ".node"), path);
-  throw ParseError(path, 0,
-                   "unknown tet mesh extension " + io::quote(ext) +
-                       " (expected .mesh, .node or .ele)");
+  throw ParseError(
+      path, 0, "unknown tet mesh extension " + io::quote(ext) + " (expected .mesh, .node or .ele)");
 }
 
 void write_medit(const std::string& path, const TetMesh& mesh) {

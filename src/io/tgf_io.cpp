@@ -48,9 +48,9 @@ Handles read_tgf(const std::string& path) {
     const long long joint = static_cast<long long>(xyz.size() / 3) + 1;
     const std::string what = "joint " + std::to_string(joint);
     if (tok.size() < 4) {
-      throw ParseError(path, ln,
-                       what + ": expected \"index x y z\", got " + std::to_string(tok.size()) +
-                           " values");
+      throw ParseError(
+          path, ln,
+          what + ": expected \"index x y z\", got " + std::to_string(tok.size()) + " values");
     }
     const long long index = io::parse_integer(tok[0], path, ln, what + " index");
     if (index != joint) {
@@ -87,7 +87,8 @@ Handles read_tgf(const std::string& path) {
       ends[k] = static_cast<int>(j - 1);
     }
     if (ends[0] == ends[1]) {
-      throw ParseError(path, ln, what + " joins joint " + std::to_string(ends[0] + 1) + " to itself");
+      throw ParseError(path, ln,
+                       what + " joins joint " + std::to_string(ends[0] + 1) + " to itself");
     }
     // Flag columns: bone, pseudo-edge, cage edge; none means a bone. Further columns are
     // ignored.

@@ -18,8 +18,7 @@ TriMesh make_tri_mesh(const std::string& path, const std::vector<double>& xyz,
   using RowMajorI = Eigen::Matrix<int, Eigen::Dynamic, 3, Eigen::RowMajor>;
   TriMesh mesh;
   mesh.V = Eigen::Map<const RowMajorD>(xyz.data(), static_cast<Eigen::Index>(xyz.size() / 3), 3);
-  mesh.F =
-      Eigen::Map<const RowMajorI>(tris.data(), static_cast<Eigen::Index>(tris.size() / 3), 3);
+  mesh.F = Eigen::Map<const RowMajorI>(tris.data(), static_cast<Eigen::Index>(tris.size() / 3), 3);
   return mesh;
 }
 
@@ -33,7 +32,9 @@ void fan_triangulate(const std::vector<int>& polygon, std::vector<int>& tris) {
   }
 }
 
-std::string ordinal(const char* what, long long n) { return what + (" " + std::to_string(n)); }
+std::string ordinal(const char* what, long long n) {
+  return what + (" " + std::to_string(n));
+}
 
 }  // namespace
 
@@ -77,9 +78,9 @@ TriMesh read_obj(const std::string& path, std::string_view text) {
       ++faces;
       const std::string what = ordinal("face", faces);
       if (tok.size() < 4) {
-        throw ParseError(path, ln,
-                         what + ": expected at least 3 vertices, got " +
-                             std::to_string(tok.size() - 1));
+        throw ParseError(
+            path, ln,
+            what + ": expected at least 3 vertices, got " + std::to_string(tok.size() - 1));
       }
       polygon.clear();
       for (std::size_t k = 1; k < tok.size(); ++k) {
@@ -91,13 +92,12 @@ TriMesh read_obj(const std::string& path, std::string_view text) {
           if (index > total_vertices) {
             throw ParseError(path, ln,
                              what + " references vertex " + std::to_string(index) +
-                                 " but there are " + std::to_string(total_vertices) +
-                                 " vertices");
+                                 " but there are " + std::to_string(total_vertices) + " vertices");
           }
           zero_based = index - 1;
         } else if (index < 0) {
           // Relative to the vertices read so far.
-          if (-index > vertices) {
+          if (index < -vertices) {
             throw ParseError(path, ln,
                              what + " references vertex " + std::to_string(index) + " but only " +
                                  std::to_string(vertices) + " vertices precede it");
@@ -171,8 +171,9 @@ TriMesh read_off(const std::string& path, std::string_view text) {
   const long long nv = parse_integer(tok[first_count], path, header_line, "vertex count");
   const long long nf = parse_integer(tok[first_count + 1], path, header_line, "face count");
   if (nv < 0 || nf < 0 || nv > max_count || nf > max_count) {
-    throw ParseError(path, header_line, "invalid counts: " + std::to_string(nv) + " vertices, " +
-                                            std::to_string(nf) + " faces");
+    throw ParseError(
+        path, header_line,
+        "invalid counts: " + std::to_string(nv) + " vertices, " + std::to_string(nf) + " faces");
   }
   // Every vertex and face takes a line of at least two bytes.
   if (!fits(nv + nf, 2, lines.remaining_bytes() + 1)) {
@@ -192,7 +193,8 @@ TriMesh read_off(const std::string& path, std::string_view text) {
     const long ln = lines.line_number();
     const std::string what = ordinal("vertex", i);
     if (tok.size() < 3) {
-      throw ParseError(path, ln, what + ": expected 3 coordinates, got " + std::to_string(tok.size()));
+      throw ParseError(path, ln,
+                       what + ": expected 3 coordinates, got " + std::to_string(tok.size()));
     }
     for (int k = 0; k < 3; ++k) xyz.push_back(parse_coordinate(tok[k], path, ln, what));
   }

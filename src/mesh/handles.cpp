@@ -82,7 +82,8 @@ class Validator {
       fail("handle positions must have 2 or 3 columns, got " + std::to_string(H_.C.cols()));
     }
     for (Eigen::Index i = 0; i < H_.C.rows(); ++i) {
-      if (!H_.C.row(i).allFinite()) fail(vertex_owner(H_, i) + " has a position that is not finite");
+      if (!H_.C.row(i).allFinite())
+        fail(vertex_owner(H_, i) + " has a position that is not finite");
     }
     std::vector<int> point_of(static_cast<std::size_t>(H_.C.rows()), -1);
     std::vector<char> is_point(static_cast<std::size_t>(H_.C.rows()), 0);
@@ -145,7 +146,9 @@ std::string Handles::describe(int j) const {
   return label;
 }
 
-void validate_handles(const Handles& H, const std::string& source) { Validator(H, source).run(); }
+void validate_handles(const Handles& H, const std::string& source) {
+  Validator(H, source).run();
+}
 
 Handles handles_for_dim(const Handles& H, int dim, double plane_z, double tol) {
   if (dim != 2 && dim != 3) {

@@ -5,6 +5,7 @@
 // factorisation of A + rho I across all columns (see ../shared/docs/SOLVER-NOTES.md).
 #include "bbw/qp.hpp"
 
+#include <Eigen/Dense>
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -257,18 +258,53 @@ BoxQpResult solve_box_qp(const Eigen::SparseMatrix<double>& A, const Eigen::Matr
       if (rho <= 0.0) rho = opt.admm_rho_scale * A.diagonal().mean();
       if (!f.factorize(Aperm, rho)) throw Error("solve_box_qp: A + rho I is not positive definite");
       res.factor_nnz = f.factor_nnz();
-      // ADMM on x = z, z in the box; u the scaled dual. Over-relaxation 1.6.
+      // ADMM on x = z, z in the box, u the scaled dual, over-relaxation alpha, written as
+      // its fixed-point map on v = xh + u (then z = P(v), u = v - P(v), P the projection):
+      //   x = (A + rho I)^-1 (r + rho (2 P(v) - v)),   v <- v + alpha (x - P(v)),
+      // and accelerated per column by Anderson (type II, memory kMem) with a restart when a
+      // step makes the residual grow (Zhang, O'Donoghue, Boyd 2020).
       const double alpha = 1.6;
+      constexpr int kMem = 5;
       const Eigen::MatrixXd Rp = to_perm(R);
-      Eigen::MatrixXd z = Eigen::MatrixXd::Zero(n, k), u = Eigen::MatrixXd::Zero(n, k), x(n, k);
+      Eigen::MatrixXd v = Eigen::MatrixXd::Zero(n, k), x(n, k), p(n, k);
+      std::vector<Eigen::MatrixXd> dF(k, Eigen::MatrixXd(n, kMem)), dG(k, Eigen::MatrixXd(n, kMem));
+      Eigen::MatrixXd prevF(n, k), prevG(n, k);
+      std::vector<int> hist(k, 0);
+      std::vector<double> best(k, INFINITY);
       for (int it = 0; it < opt.admm_iterations; ++it) {
-        x = Rp + rho * (z - u);
+        p = v.cwiseMax(0.0).cwiseMin(1.0);
+        x = Rp + rho * (2.0 * p - v);
         f.solve(x);
-        const Eigen::MatrixXd xh = alpha * x + (1.0 - alpha) * z;
-        z = (xh + u).cwiseMax(0.0).cwiseMin(1.0);
-        u += xh - z;
+        res.admm_iterations = it + 1;
+        double worst = 0.0;
+        for (int j = 0; j < k; ++j) {
+          const Eigen::VectorXd F = alpha * (x.col(j) - p.col(j));  // T(v) - v
+          const Eigen::VectorXd G = v.col(j) + F;                   // T(v)
+          const double fn = F.cwiseAbs().maxCoeff() / alpha;        // = |x - P(v)|_inf
+          worst = std::max(worst, fn);
+          if (fn > 2.0 * best[j]) hist[j] = 0;  // the accelerated step went wrong: restart
+          best[j] = std::min(best[j], fn);
+          if (hist[j] == 0) {
+            v.col(j) = G;
+          } else {
+            const int m = std::min(hist[j], kMem);
+            const int slot = (hist[j] - 1) % kMem;
+            dF[j].col(slot) = F - prevF.col(j);
+            dG[j].col(slot) = G - prevG.col(j);
+            const auto DF = dF[j].leftCols(m);
+            Eigen::MatrixXd H = DF.transpose() * DF;
+            H.diagonal().array() += 1e-12 * H.diagonal().maxCoeff() + 1e-300;
+            const Eigen::VectorXd gamma = H.ldlt().solve(DF.transpose() * F);
+            v.col(j) = G - dG[j].leftCols(m) * gamma;
+          }
+          prevF.col(j) = F;
+          prevG.col(j) = G;
+          ++hist[j];
+        }
+        if (worst <= opt.admm_tol) break;
         if (opt.cancel && opt.cancel->load()) break;
       }
+      const Eigen::MatrixXd z = v.cwiseMax(0.0).cwiseMin(1.0), u = v - z;
       from_perm(z, X0);
       Eigen::MatrixXd U(n, k);
       from_perm(u, U);

@@ -22,10 +22,10 @@ constexpr double kLineHalfWidth = 0.6;    // isoline half width in output pixels
 constexpr float kLineDarken = 0.45f;      // isoline pixels keep this fraction of colour
 constexpr double kAmbient = 0.3;          // shading floor, so faces turned away stay readable
 constexpr double kMarginFraction = 0.06;  // of the tile size, on every side
-constexpr int kMaxSize = 16384;
+constexpr int kMaxSize = 4096;  // sample buffers take about 20 bytes per sample
 
 // Samples per output pixel along each axis. Supersampling antialiases edges and isolines;
-// big images use fewer so the sample buffers stay bounded (about 60 MB at most).
+// big images use fewer so the buffers stay bounded (about 85 MB up to size 1024).
 int supersampling(int size) {
   return size <= 512 ? 3 : size <= 1024 ? 2 : 1;
 }

@@ -148,6 +148,9 @@ bool BbwOptions::is_valid(std::string* why) const {
   if (!(tol > 0.0) || !std::isfinite(tol)) return fail("tol must be a positive number");
   if (max_iter < 1) return fail("max_iter must be at least 1");
   if (threads < 0) return fail("threads must be >= 0 (0: all hardware threads)");
+  if (admm_iterations < 0) return fail("admm_iterations must be >= 0");
+  if (!(admm_rho_scale > 0.0) || !std::isfinite(admm_rho_scale))
+    return fail("admm_rho_scale must be a positive number");
   return true;
 }
 
@@ -287,8 +290,7 @@ BbwResult bbw(const Eigen::MatrixXd& V, const Eigen::MatrixXi& T, const Eigen::V
     qo.max_iter = opt.max_iter;
     qo.threads = opt.threads;
     qo.admm_iterations = opt.admm_iterations;
-    qo.admm_rho_scale =
-        opt.admm_rho_scale > 0.0 ? opt.admm_rho_scale : (V.cols() == 2 ? 3e-4 : 1e-3);
+    qo.admm_rho_scale = opt.admm_rho_scale;
     qo.cancel = &cancel;
     qo.columns_done = &done;
     KktScale scale{blocks.Qbf, blocks.Qbb * bc};
@@ -301,6 +303,7 @@ BbwResult bbw(const Eigen::MatrixXd& V, const Eigen::MatrixXi& T, const Eigen::V
     res.threads = qr.threads;
     res.timings.analyse = qr.seconds_analyse;
     res.timings.warm_start = qr.seconds_warm;
+    res.admm_iterations = qr.admm_iterations;
     res.timings.active_set = qr.seconds_active_set;
     // Certify on the assembled weights with the definition's formula (independent of the
     // solver's internal bookkeeping).

@@ -372,12 +372,10 @@ BoundaryConditions boundary_conditions(const Eigen::MatrixXd& V, const Eigen::Ma
   if (!H.C.allFinite()) {
     throw InvalidInput("boundary_conditions: handle positions have NaN or infinite values");
   }
-  if (H.BE.size() > 0 && H.BE.cols() != 2)
-    throw InvalidInput("boundary_conditions: BE must be #BE by 2");
-  if (H.CE.size() > 0 && H.CE.cols() != 2)
-    throw InvalidInput("boundary_conditions: CE must be #CE by 2");
-  if (H.CF.size() > 0 && H.CF.cols() != 3)
-    throw InvalidInput("boundary_conditions: CF must be #CF by 3");
+  if ((H.BE.size() > 0 && H.BE.cols() != 2) || (H.CE.size() > 0 && H.CE.cols() != 2) ||
+      (H.CF.size() > 0 && H.CF.cols() != 3)) {
+    throw InvalidInput("boundary_conditions: BE and CE must have 2 columns, CF 3");
+  }
 
   // Only vertices used by an element can carry a constraint.
   std::vector<char> used(static_cast<size_t>(V.rows()), 0);

@@ -114,7 +114,8 @@ TEST(Dmat, AsciiErrors) {
       {"1 3\n1\nnan\n3\n", 3, "value 'nan' is not finite"},
       {"1 3\n1\n2\n-inf\n", 4, "not finite"},
       {"1 3\n1\n2\n1e999\n", 4, "not finite"},
-      {"2 2\n1\n2\n3\n\n", 4, "unexpected end of file: the header declares 2 x 2 = 4 values, got 3"},
+      {"2 2\n1\n2\n3\n\n", 4,
+       "unexpected end of file: the header declares 2 x 2 = 4 values, got 3"},
       {"1 2\n1\n2\n3\n", 4, "more values than the header's 2 x 1 (found '3')"},
   };
   int i = 0;
@@ -137,7 +138,9 @@ TEST(Dmat, BinaryErrors) {
   const std::string extra = dir.write("extra.dmat", good + "xyz");
   EXPECT_PARSE_ERROR(read_dmat(extra), extra, 0, "needs 48 bytes of data but the file has 51");
   const std::string huge = dir.write("huge.dmat", "0 0\n100000 100000\n" + good.substr(8));
-  EXPECT_PARSE_ERROR(read_dmat(huge), huge, 0, "truncated");
+  EXPECT_PARSE_ERROR(read_dmat(huge), huge, 0, "needs 80000000000 bytes of data");
+  const std::string giant = dir.write("giant.dmat", "0 0\n2147483647 2147483647\n" + good.substr(8));
+  EXPECT_PARSE_ERROR(read_dmat(giant), giant, 0, "needs 4611686014132420609 x 8 bytes");
   const std::string no_dims = dir.write("nodims.dmat", "0 0\n");
   EXPECT_EQ(read_dmat(no_dims).size(), 0);  // "0 0" alone: an empty ASCII matrix
   const std::string bad_dims = dir.write("baddims.dmat", "0 0\n2 x\n");
@@ -157,8 +160,7 @@ TEST(IoCsv, FullPrecisionRows) {
   W << 0.1, 1, -2.5, 1.0 / 3.0, 1e-300, 0;
   const std::string p = dir.file("w.csv");
   write_csv(p, W);
-  EXPECT_EQ(slurp(p),
-            "0.10000000000000001,1,-2.5\n0.33333333333333331,1e-300,0\n");
+  EXPECT_EQ(slurp(p), "0.10000000000000001,1,-2.5\n0.33333333333333331,1e-300,0\n");
   write_csv(p, Eigen::MatrixXd(0, 3));
   EXPECT_EQ(slurp(p), "");
 }

@@ -170,8 +170,8 @@ TEST(HandlesJson, DocumentedExample) {
   EXPECT_EQ(H.CE, rows2({{2, 3}, {3, 4}, {4, 2}, {5, 6}}));
   EXPECT_EQ(H.PE, rows2({{0, 6}, {1, 3}}));
   EXPECT_EQ(H.CF.rows(), 0);
-  const std::vector<std::string> names = {"nose",     "",   "belly[0]",  "belly[1]", "belly[2]",
-                                          "",         "ear", "upper arm", ""};
+  const std::vector<std::string> names = {"nose", "",    "belly[0]",  "belly[1]", "belly[2]",
+                                          "",     "ear", "upper arm", ""};
   EXPECT_EQ(H.names, names);
   Eigen::VectorXd depth(9);
   depth << 1, 0, 0, 0, 0, 0.5, 0.5, 0, 0;

@@ -58,12 +58,13 @@ TEST(Handles, ValidateErrors) {
       {[](Handles& H) { H.C.conservativeResize(4, 4); }, {"2 or 3 columns, got 4"}},
       {[](Handles& H) { H.C(2, 1) = std::nan(""); }, {"bone 0 (parent joint)", "not finite"}},
       {[](Handles& H) { H.P(1) = 7; }, {"point handle 1", "references handle vertex 7"}},
-      {[](Handles& H) { H.P(1) = 0; }, {"point handle 1 uses the same handle vertex as point handle 0"}},
+      {[](Handles& H) { H.P(1) = 0; },
+       {"point handle 1 uses the same handle vertex as point handle 0"}},
       {[](Handles& H) { H.BE(0, 1) = -1; }, {"bone 0", "handle vertex -1"}},
       {[](Handles& H) { H.BE(0, 1) = 2; }, {"bone 0 joins handle vertex 2 to itself"}},
       {[](Handles& H) { H.BE.conservativeResize(1, 3); }, {"bones must have 2 columns"}},
-      {[](Handles& H) { H.CE(0, 1) = 2; }, {"cage edge 0", "handle vertex 2 (bone 0 (parent joint))",
-                                             "is not a point handle"}},
+      {[](Handles& H) { H.CE(0, 1) = 2; },
+       {"cage edge 0", "handle vertex 2 (bone 0 (parent joint))", "is not a point handle"}},
       {[](Handles& H) { H.CE(0, 1) = 0; }, {"cage edge 0 uses handle vertex 0 twice"}},
       {[](Handles& H) { H.CE(0, 1) = 9; }, {"cage edge 0 references handle vertex 9"}},
       {[](Handles& H) {
@@ -71,7 +72,11 @@ TEST(Handles, ValidateErrors) {
          H.CF << 0, 1, 3;
        },
        {"cage face 0", "is not a point handle"}},
-      {[](Handles& H) { H.CF.resize(1, 2); H.CF << 0, 1; }, {"cage faces must have 3 columns"}},
+      {[](Handles& H) {
+         H.CF.resize(1, 2);
+         H.CF << 0, 1;
+       },
+       {"cage faces must have 3 columns"}},
       {[](Handles& H) { H.PE(0, 0) = 3; }, {"pseudo-edge 0", "bone 0 (child joint)"}},
       {[](Handles& H) { H.names = {"a"}; }, {"1 names for 3 handles"}},
       {[](Handles& H) { H.depth = Eigen::Vector2d(0, 0); }, {"2 depth values for 3 handles"}},

@@ -47,14 +47,18 @@ class TempDir {
   std::filesystem::path path_;
 };
 
-inline std::string shared_data() { return BBW_SHARED_DATA; }
-inline bool have_shared_data() { return std::filesystem::exists(BBW_SHARED_DATA "/README.md"); }
+inline std::string shared_data() {
+  return BBW_SHARED_DATA;
+}
+inline bool have_shared_data() {
+  return std::filesystem::exists(BBW_SHARED_DATA "/README.md");
+}
 
-#define BBW_REQUIRE_SHARED_DATA()                                                     \
-  do {                                                                                \
-    if (!::bbw::test::have_shared_data()) {                                           \
+#define BBW_REQUIRE_SHARED_DATA()                                                      \
+  do {                                                                                 \
+    if (!::bbw::test::have_shared_data()) {                                            \
       GTEST_SKIP() << "shared data folder " << BBW_SHARED_DATA << " is not available"; \
-    }                                                                                 \
+    }                                                                                  \
   } while (0)
 
 // Runs f and checks it throws a ParseError for `path` at `line` (0: no line) whose reason
@@ -79,9 +83,9 @@ void check_parse_error(F&& f, const std::string& path, long line, const std::str
   }
 }
 
-#define EXPECT_PARSE_ERROR(statement, path, line, reason_part)                          \
-  do {                                                                                  \
-    SCOPED_TRACE(reason_part);                                                          \
+#define EXPECT_PARSE_ERROR(statement, path, line, reason_part)                                 \
+  do {                                                                                         \
+    SCOPED_TRACE(reason_part);                                                                 \
     ::bbw::test::check_parse_error([&] { (void)(statement); }, (path), (line), (reason_part)); \
   } while (0)
 

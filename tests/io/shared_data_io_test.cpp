@@ -10,7 +10,9 @@
 namespace bbw {
 namespace {
 
-std::string data(const std::string& name) { return test::shared_data() + "/" + name; }
+std::string data(const std::string& name) {
+  return test::shared_data() + "/" + name;
+}
 
 // Every index is in range and every row has distinct corners.
 void expect_valid_indices(const Eigen::MatrixXi& T, Eigen::Index nv) {
@@ -181,8 +183,8 @@ TEST(HeavyIoSharedData, Surfaces) {
     Eigen::Index nv, nf;
   };
   const Expected surfaces[] = {
-      {"surface/armadillo.obj", 43243, 86482}, {"surface/beetle.off", 19887, 38656},
-      {"surface/bunny.off", 3485, 6966},       {"surface/camelhead.off", 11381, 22704},
+      {"surface/armadillo.obj", 43243, 86482},  {"surface/beetle.off", 19887, 38656},
+      {"surface/bunny.off", 3485, 6966},        {"surface/camelhead.off", 11381, 22704},
       {"surface/cheburashka.off", 6669, 13334}, {"surface/fandisk.off", 7229, 14454},
       {"surface/fertility.off", 4494, 9000},    {"surface/horse_quad.obj", 2400, 2 * 2398},
   };

@@ -186,22 +186,26 @@ TEST(IoTetGen, Errors) {
       {"4 3 0 2\n", ele1, true, 1, "boundary marker flag must be 0 or 1"},
       {"4 3 x 0\n", ele1, true, 1, "header: expected an integer, got 'x'"},
       {"-4 3 0 0\n", ele1, true, 1, "negative value"},
-      {"100000000 3 0 0\n0 0 0 0\n", ele1, true, 1, "declares 100000000 points but the file is too short"},
+      {"100000000 3 0 0\n0 0 0 0\n", ele1, true, 1,
+       "declares 100000000 points but the file is too short"},
       {"4 3 0 0\n2 0 0 0\n", ele1, true, 2, "the first index must be 0 or 1, got 2"},
       {"4 3 0 0\n0 0 0 0\n2 1 0 0\n", ele1, true, 3, "point 2: expected index 1, got 2"},
       {"4 3 0 0\n0 0 0 0\n1 1 0\n", ele1, true, 3, "point 2: expected 4 values, got 3"},
       {"4 3 1 0\n0 0 0 0\n", ele1, true, 2, "point 1: expected 5 values, got 4"},
       {"4 3 0 0\n0 0 0 0\n1 1 inf 0\n", ele1, true, 3, "not finite"},
-      {"4 3 0 0\n0 0 0 0\n1 1 0 0\n", ele1, true, 3, "unexpected end of file: expected 4 points, got 2"},
+      {"4 3 0 0\n0 0 0 0\n1 1 0 0\n", ele1, true, 3,
+       "unexpected end of file: expected 4 points, got 2"},
       {node4, "1 5 0\n", false, 1, "nodes per tetrahedron must be 4 or 10, got 5"},
       {node4, "0 4 0\n", false, 1, "no tetrahedra"},
       {node4, "1 4 0\n0 0 1 2 4\n", false, 2, "tetrahedron 1 references point 4 but"},
       {node4, "1 4 0\n0 0 1 2 -1\n", false, 2, "references point -1"},
       {node4, "1 4 0\n0 0 1 2\n", false, 2, "tetrahedron 1: expected 5 values, got 4"},
-      {node4, "2 4 0\n0 0 1 2 3\n", false, 2, "unexpected end of file: expected 2 tetrahedra, got 1"},
+      {node4, "2 4 0\n0 0 1 2 3\n", false, 2,
+       "unexpected end of file: expected 2 tetrahedra, got 1"},
       {node4, "2 4 0\n0 0 1 2 3\n5 0 1 2 3\n", false, 3, "tetrahedron 2: expected index 1, got 5"},
       {node4, "1 4 0\n0 0 1 2 y\n", false, 2, "expected an integer, got 'y'"},
-      {node4, "1000000000000 4 0\n", false, 1, "too short"},
+      {node4, "1000000000000 4 0\n", false, 1, "header: value too large"},
+      {node4, "100000000 4 0\n0 0 1 2 3\n", false, 1, "too short"},
   };
   int i = 0;
   for (const Case& c : cases) {
@@ -214,7 +218,8 @@ TEST(IoTetGen, Errors) {
 
 TEST(IoTetGen, MissingSibling) {
   TempDir dir;
-  const std::string node = dir.write("lonely.node", "4 3 0 0\n0 0 0 0\n1 1 0 0\n2 0 1 0\n3 0 0 1\n");
+  const std::string node =
+      dir.write("lonely.node", "4 3 0 0\n0 0 0 0\n1 1 0 0\n2 0 1 0\n3 0 0 1\n");
   EXPECT_PARSE_ERROR(read_tet_mesh(node), dir.file("lonely.ele"), 0, "cannot open file");
   const std::string ele = dir.write("alone.ele", "1 4 0\n0 0 1 2 3\n");
   EXPECT_PARSE_ERROR(read_tet_mesh(ele), dir.file("alone.node"), 0, "cannot open file");

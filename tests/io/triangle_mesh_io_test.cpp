@@ -27,9 +27,9 @@ TEST(IoObj, ReadsVerticesFacesAndIgnoresTheRest) {
                                   "mtllib a.mtl\n"
                                   "o thing\n"
                                   "v 0 0 0\n"
-                                  "v 1 0 0 1.0\n"       // w ignored
+                                  "v 1 0 0 1.0\n"          // w ignored
                                   "v 1 1 0 0.5 0.5 0.5\n"  // colours ignored
-                                  "v 0 1 0\r\n"          // CRLF
+                                  "v 0 1 0\r\n"            // CRLF
                                   "vt 0 0\nvn 0 0 1\n"
                                   "g group\ns off\nusemtl m\n"
                                   "\n"
@@ -123,6 +123,7 @@ TEST(IoObj, Errors) {
       {tri + "f 1 2 3\nf 1 2 9\n", 5, "face 2 references vertex 9 but there are 3 vertices"},
       {tri + "f 0 1 2\n", 4, "vertex index 0 is invalid"},
       {tri + "f -4 1 2\n", 4, "face 1 references vertex -4 but only 3 vertices precede it"},
+      {tri + "f -9223372036854775808 1 2\n", 4, "references vertex -9223372036854775808"},
       {tri + "f 1 x 3\n", 4, "face 1: expected an integer, got 'x'"},
       {tri + "f 1 /2 3\n", 4, "expected an integer"},
       {tri + "f 1 2 99999999999999999999\n", 4, "out of range"},
@@ -188,8 +189,8 @@ TEST(IoOff, ReadsCommentsPolygonsAndColours) {
 TEST(IoOff, HeaderVariants) {
   TempDir dir;
   const std::string body = "0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n";
-  for (const std::string header : {"OFF 3 1 0\n", "COFF\n3 1 0\n", "NOFF\n3 1\n", "3 1 0\n",
-                                   "STCNOFF\n3 1 0\n"}) {
+  for (const std::string header :
+       {"OFF 3 1 0\n", "COFF\n3 1 0\n", "NOFF\n3 1\n", "3 1 0\n", "STCNOFF\n3 1 0\n"}) {
     const std::string p = dir.write("h.off", header + body);
     const TriMesh m = read_triangle_mesh(p);
     EXPECT_EQ(m.V.rows(), 3) << header;
@@ -358,12 +359,13 @@ TEST(IoPly, IntCountsAndInt32Indices) {
   Bytes b(false);
   for (float c : {0.f, 0.f, 0.f, 1.f, 0.f, 0.f, 0.f, 1.f, 0.f}) b.put<float>(c);
   b.put<std::int32_t>(3).put<std::int32_t>(0).put<std::int32_t>(1).put<std::int32_t>(2);
-  const std::string p = dir.write("i.ply",
-                                  "ply\r\nformat binary_little_endian 1.0\r\nelement vertex 3\r\n"
-                                  "property float32 x\r\nproperty float32 y\r\nproperty float32 z\r\n"
-                                  "element face 1\r\nproperty list int int32 vertex_index\r\n"
-                                  "end_header\n" +
-                                      b.str());
+  const std::string p =
+      dir.write("i.ply",
+                "ply\r\nformat binary_little_endian 1.0\r\nelement vertex 3\r\n"
+                "property float32 x\r\nproperty float32 y\r\nproperty float32 z\r\n"
+                "element face 1\r\nproperty list int int32 vertex_index\r\n"
+                "end_header\n" +
+                    b.str());
   const TriMesh m = read_triangle_mesh(p);
   EXPECT_EQ(m.F.row(0), Eigen::RowVector3i(0, 1, 2));
   EXPECT_EQ(m.V(1, 0), 1.0);
@@ -439,7 +441,8 @@ TEST(IoPly, AsciiDataErrors) {
       {"0 0 0\n1 0 0\n0 1 0\n2 0 1\n", 13, "face 0: expected at least 3 vertices, got 2"},
       {"0 0 0\n1 0 0\n0 1 0\n4 0 1 2\n", 13, "declares 4 values but the line has 3"},
       {"0 0 0\n1 0 0\n0 1 0\n-1 0 1 2\n", 13, "declares -1 values"},
-      {"0 0 0\n1 0 0\n0 1 0\n\n\n", 14, "unexpected end of file in element 'face': got 0 of 1 rows"},
+      {"0 0 0\n1 0 0\n0 1 0\n\n\n", 14,
+       "unexpected end of file in element 'face': got 0 of 1 rows"},
       {"0 0 0\n1 0 0\n0 1 0\n", 7, "element 'face' declares 1 rows but the file is too short"},
       {"0 0 0\n", 10, "unexpected end of file in element 'vertex': got 1 of 3 rows"},
   };
@@ -484,9 +487,10 @@ TEST(IoPly, BinaryDataErrors) {
     x.put<std::int32_t>(n).put<std::int32_t>(a).put<std::int32_t>(b).put<std::int32_t>(c);
     return x.str();
   };
-  const std::string nan_file =
-      dir.write("nan.ply", head + verts(std::numeric_limits<float>::quiet_NaN()) + face(3, 0, 1, 2));
-  EXPECT_PARSE_ERROR(read_triangle_mesh(nan_file), nan_file, 0, "vertex 1: coordinate y is not finite");
+  const std::string nan_file = dir.write(
+      "nan.ply", head + verts(std::numeric_limits<float>::quiet_NaN()) + face(3, 0, 1, 2));
+  EXPECT_PARSE_ERROR(read_triangle_mesh(nan_file), nan_file, 0,
+                     "vertex 1: coordinate y is not finite");
   const std::string inf_file =
       dir.write("inf.ply", head + verts(std::numeric_limits<float>::infinity()) + face(3, 0, 1, 2));
   EXPECT_PARSE_ERROR(read_triangle_mesh(inf_file), inf_file, 0, "not finite");
@@ -498,7 +502,8 @@ TEST(IoPly, BinaryDataErrors) {
   const std::string two = dir.write("two.ply", head + verts(0) + face(2, 0, 1, 2));
   EXPECT_PARSE_ERROR(read_triangle_mesh(two), two, 0, "expected at least 3 vertices, got 2");
   const std::string long_list = dir.write("long.ply", head + verts(0) + face(1000000, 0, 1, 2));
-  EXPECT_PARSE_ERROR(read_triangle_mesh(long_list), long_list, 0, "truncated binary data in face 0");
+  EXPECT_PARSE_ERROR(read_triangle_mesh(long_list), long_list, 0,
+                     "truncated binary data in face 0");
 }
 
 // ---------------------------------------------------------------------------- STL
@@ -569,7 +574,8 @@ TEST(IoStl, AsciiErrors) {
       {open + "vertex 0 nan 0\n", 4, "not finite"},
       {open + "vertex 0 q 0\n", 4, "expected a number, got 'q'"},
       {open + "vertex 0 0 0\nvertex 1 0 0\nendloop\n", 6, "facet 1: expected 3 vertices, got 2"},
-      {open + "vertex 0 0 0\nvertex 1 0 0\nvertex 0 1 0\n", 6, "unexpected end of file inside a facet"},
+      {open + "vertex 0 0 0\nvertex 1 0 0\nvertex 0 1 0\n", 6,
+       "unexpected end of file inside a facet"},
       {open + "bogus\n", 4, "unexpected 'bogus'"},
       {"solid s\nvertex 0 0 0\n", 2, "\"vertex\" outside an \"outer loop\""},
       {"solid s\nfacet normal 0 0 1\nendfacet\n", 3, "\"endfacet\" without a complete"},
@@ -599,7 +605,8 @@ TEST(IoStl, BinaryErrors) {
   EXPECT_PARSE_ERROR(read_triangle_mesh(huge), huge, 0, "declares 4294967295 triangles");
   const std::string nan =
       dir.write("nan.stl", binary_stl("x", 2, 2, std::numeric_limits<float>::quiet_NaN()));
-  EXPECT_PARSE_ERROR(read_triangle_mesh(nan), nan, 0, "triangle 0 has a coordinate that is not finite");
+  EXPECT_PARSE_ERROR(read_triangle_mesh(nan), nan, 0,
+                     "triangle 0 has a coordinate that is not finite");
   const std::string empty = dir.write("empty.stl", binary_stl("x", 0, 0));
   EXPECT_PARSE_ERROR(read_triangle_mesh(empty), empty, 0, "no faces");
 }

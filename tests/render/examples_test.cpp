@@ -1,8 +1,6 @@
 // The bundled examples: valid meshes, handles exactly on vertices, the shapes promised.
 #include <gtest/gtest.h>
 
-#include <iostream>
-
 #include <Eigen/Dense>
 #include <algorithm>
 #include <array>
@@ -63,7 +61,9 @@ std::map<std::array<long, 3>, int> grid_index(const bbw::Example& ex) {
       key[d] = std::lround(ex.V(v, d) / ex.h);
       on_grid &= ex.V(v, d) == static_cast<double>(key[d]) * ex.h;
     }
-    if (on_grid) EXPECT_TRUE(index.emplace(key, static_cast<int>(v)).second) << "duplicate " << v;
+    if (on_grid) {
+      EXPECT_TRUE(index.emplace(key, static_cast<int>(v)).second) << "duplicate " << v;
+    }
   }
   return index;
 }
@@ -151,8 +151,9 @@ void expect_valid_triangle_mesh(const bbw::Example& ex, double min_angle) {
     const double area = 0.5 * ((b - a).x() * (c - a).y() - (b - a).y() * (c - a).x());
     EXPECT_GT(area, 0) << "triangle " << t;
     EXPECT_GE(min_angle_degrees(a, b, c), min_angle) << "triangle " << t;
-    if (on_grid[ex.T(t, 0)] && on_grid[ex.T(t, 1)] && on_grid[ex.T(t, 2)])
+    if (on_grid[ex.T(t, 0)] && on_grid[ex.T(t, 1)] && on_grid[ex.T(t, 2)]) {
       EXPECT_NEAR(area, 0.5 * ex.h * ex.h, 1e-9 * ex.h * ex.h) << "triangle " << t;
+    }
   }
   EXPECT_TRUE(std::all_of(used.begin(), used.end(), [](char u) { return u; }));
   const auto edges = edge_counts(ex.T);
@@ -231,10 +232,9 @@ TEST(Examples, GingerbreadMeshIsAValidDisc) {
   expect_valid_triangle_mesh(bbw::make_example("gingerbread", 2), 12.0);
 }
 
-// The outline is smooth: consecutive boundary edges turn by little (a staircase or sawtooth
-// from the grid would turn by 45 or 90 degrees).
-TEST(Examples, GingerbreadOutlineIsSmooth) {
-  const bbw::Example ex = bbw::make_example("gingerbread");
+// The outline is smooth: consecutive boundary edges turn by little, less as the mesh refines
+// (a staircase or sawtooth from the grid would turn by 45 or 90 degrees at any resolution).
+double max_boundary_turn_degrees(const bbw::Example& ex) {
   std::map<int, std::vector<int>> next;  // boundary edges, directed as in their triangle
   const auto edges = edge_counts(ex.T);
   for (Eigen::Index t = 0; t < ex.T.rows(); ++t)
@@ -244,15 +244,18 @@ TEST(Examples, GingerbreadOutlineIsSmooth) {
     }
   double worst = 0;
   for (const auto& [a, bs] : next) {
-    ASSERT_EQ(bs.size(), 1u);
+    EXPECT_EQ(bs.size(), 1u);
     const int b = bs[0];
-    ASSERT_EQ(next.at(b).size(), 1u);
-    const int c = next.at(b)[0];
+    const int c = next.at(b).at(0);
     const Eigen::Vector2d u = ex.V.row(b) - ex.V.row(a), w = ex.V.row(c) - ex.V.row(b);
     worst = std::max(worst, std::atan2(std::abs(u.x() * w.y() - u.y() * w.x()), u.dot(w)));
   }
-  EXPECT_LT(worst * 180.0 / M_PI, 40.0);
-  std::cout << "max turn " << worst * 180.0 / M_PI << "\n";
+  return worst * 180.0 / M_PI;
+}
+
+TEST(Examples, GingerbreadOutlineIsSmooth) {
+  EXPECT_LT(max_boundary_turn_degrees(bbw::make_example("gingerbread", 1)), 40.0);
+  EXPECT_LT(max_boundary_turn_degrees(bbw::make_example("gingerbread", 2)), 25.0);
 }
 
 TEST(Examples, GingerbreadHandlesOnVerticesAndInside) {
@@ -275,7 +278,9 @@ TEST(Examples, GingerbreadHandlesOnVerticesAndInside) {
 TEST(Examples, GingerbreadRefinesByFour) {
   const auto n1 = bbw::make_example("gingerbread", 1).V.rows();
   const auto n2 = bbw::make_example("gingerbread", 2).V.rows();
-  EXPECT_NEAR(static_cast<double>(n2) / n1, 4.0, 0.2);
+  // Four times the cells; the boundary's share of vertices halves.
+  EXPECT_GT(static_cast<double>(n2) / n1, 3.5);
+  EXPECT_LT(static_cast<double>(n2) / n1, 4.0);
 }
 
 TEST(Examples, GingerbreadIsMirrorSymmetric) {
