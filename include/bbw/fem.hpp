@@ -12,7 +12,8 @@ namespace bbw {
 //   2D: L_ij = 1/2 (cot a_ij + cot b_ij) for the angles opposite edge ij.
 //   3D: L_ij = 1/6 sum over tets containing edge ij of l_kl cot(theta_kl), with l_kl the
 //       length of the opposite edge and theta_kl the dihedral angle at it.
-// Scaling V by s scales L by s^(dim-2).
+// Scaling V by s scales L by s^(dim-2). Orientation-independent. Throws InvalidInput
+// naming the element when a simplex is exactly degenerate (its cotangents are undefined).
 //   V  #V by dim, T  #T by dim+1
 Eigen::SparseMatrix<double> cotmatrix(const Eigen::MatrixXd& V, const Eigen::MatrixXi& T);
 

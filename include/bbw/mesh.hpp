@@ -46,8 +46,9 @@ void validate_domain(const Domain& domain, const std::string& name);
 
 namespace bbw {
 
-// Boundary faces of a tet mesh T (#T by 4): the triangles used by exactly one tet,
-// oriented outward (#F by 3).
+// Boundary faces of a tet mesh T (#T by 4): the triangles used by exactly one tet (#F by
+// 3), oriented outward for positively oriented tets (libigl / TetGen's convention; a mesh
+// whose tets are all reversed gets inward faces).
 Eigen::MatrixXi boundary_faces(const Eigen::MatrixXi& T);
 
 }  // namespace bbw

@@ -21,8 +21,9 @@ constexpr double kLevelStep = 0.1;        // isoline spacing in value
 constexpr double kLineHalfWidth = 0.6;    // isoline half width in output pixels
 constexpr float kLineDarken = 0.45f;      // isoline pixels keep this fraction of colour
 constexpr double kAmbient = 0.3;          // shading floor, so faces turned away stay readable
+constexpr double kCreaseCos = 0.766;      // cos 40 degrees: sharper creases shade flat
 constexpr double kMarginFraction = 0.06;  // of the tile size, on every side
-constexpr int kMaxSize = 4096;  // sample buffers take about 20 bytes per sample
+constexpr int kMaxSize = 4096;            // sample buffers take about 20 bytes per sample
 
 // Samples per output pixel along each axis. Supersampling antialiases edges and isolines;
 // big images use fewer so the buffers stay bounded (about 85 MB up to size 1024).
@@ -116,15 +117,17 @@ int text_width(const std::string& text, int scale) {
   return text.empty() ? 0 : (static_cast<int>(text.size()) * kGlyphAdvance - 1) * scale;
 }
 
-// Draws text with its top-left corner at (x, y), each font pixel a scale x scale block.
+// Draws text with its line's top-left corner at (x, y), each font pixel a scale x scale
+// block; the line is kLineHeight * scale tall.
 void draw_text(Image& image, int x, int y, const std::string& text, int scale,
                const std::uint8_t rgb[3]) {
   for (char c : text) {
     const std::uint8_t* rows = detail::glyph(c);
+    const int top = y + detail::glyph_offset(c) * scale;
     for (int r = 0; r < detail::kGlyphHeight; ++r)
       for (int col = 0; col < detail::kGlyphWidth; ++col)
         if (rows[r] & (0x10 >> col))
-          fill_rect(image, x + col * scale, y + r * scale, scale, scale, rgb);
+          fill_rect(image, x + col * scale, top + r * scale, scale, scale, rgb);
     x += kGlyphAdvance * scale;
   }
 }
@@ -190,14 +193,30 @@ Image render_scalar(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F, const Ei
                            0.5 * n - (P(v, 1) - centre.y()) * scale, P(v, 2));
   };
 
-  // Smooth shading normals: area-weighted face normals summed at vertices (view space).
-  Eigen::MatrixXd N;
+  // Smooth shading normals per face corner (view space): the area-weighted normals of the
+  // faces around the corner's vertex that meet this face at less than the crease angle, so
+  // curved surfaces shade smoothly and sharp edges (a box's) stay crisp. O(sum of degree^2).
+  Eigen::MatrixXd corner_normals;  // #F by 9
   if (is_3d) {
-    N = Eigen::MatrixXd::Zero(V.rows(), 3);
+    Eigen::MatrixXd face_normals(F.rows(), 3);
     for (Eigen::Index f = 0; f < F.rows(); ++f) {
       const Eigen::Vector3d a = P.row(F(f, 0)), b = P.row(F(f, 1)), c = P.row(F(f, 2));
-      const Eigen::Vector3d fn = (b - a).cross(c - a);
-      for (int k = 0; k < 3; ++k) N.row(F(f, k)) += fn.transpose();
+      face_normals.row(f) = (b - a).cross(c - a).transpose();
+    }
+    std::vector<std::vector<Eigen::Index>> faces_at(V.rows());
+    for (Eigen::Index f = 0; f < F.rows(); ++f)
+      for (int k = 0; k < 3; ++k) faces_at[F(f, k)].push_back(f);
+    corner_normals = Eigen::MatrixXd::Zero(F.rows(), 9);
+    for (Eigen::Index f = 0; f < F.rows(); ++f) {
+      const Eigen::Vector3d nf = face_normals.row(f).normalized();
+      for (int k = 0; k < 3; ++k) {
+        Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+        for (Eigen::Index g : faces_at[F(f, k)]) {
+          const Eigen::Vector3d ng = face_normals.row(g);
+          if (ng.dot(nf) > kCreaseCos * ng.norm()) sum += ng;
+        }
+        corner_normals.block<1, 3>(f, 3 * k) = sum.transpose();
+      }
     }
   }
   const Eigen::Vector3d light = Eigen::Vector3d(-0.3, 0.5, 1.0).normalized();
@@ -253,12 +272,13 @@ Image render_scalar(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F, const Ei
         Rgb colour = colormap_float(value);
         float gain = 1.0f;
         if (is_3d) {
-          Eigen::Vector3d normal =
-              facing * (wa * N.row(ia) + wb * N.row(ib) + wc * N.row(ic)).transpose();
-          // Fall back to the face normal where vertex normals disagree with the face
-          // (creases, inconsistently oriented meshes).
-          if (!(normal.dot(face_normal) > 0)) normal = face_normal;
-          const double lambert = std::max(0.0, normal.normalized().dot(light));
+          Eigen::Vector3d normal = facing * (wa * corner_normals.block<1, 3>(f, 0) +
+                                             wb * corner_normals.block<1, 3>(f, 3) +
+                                             wc * corner_normals.block<1, 3>(f, 6))
+                                                .transpose();
+          const double norm = normal.norm();
+          normal = norm > 0 ? Eigen::Vector3d(normal / norm) : face_normal;
+          const double lambert = std::max(0.0, normal.dot(light));
           gain = static_cast<float>(kAmbient + (1.0 - kAmbient) * lambert);
         }
         if (std::isfinite(value) && grad > 0) {
@@ -310,14 +330,14 @@ Image contact_sheet(const std::vector<Image>& tiles, const std::vector<std::stri
   const int gap = 8;
   const bool any_label =
       std::any_of(labels.begin(), labels.end(), [](const std::string& l) { return !l.empty(); });
-  const int label_h = any_label ? detail::kGlyphHeight * font + 6 : 0;
+  const int label_h = any_label ? detail::kLineHeight * font + 6 : 0;
 
   const int width = cols * cell_w + (cols + 1) * gap;
   // Legend: a colour bar for values 0..1 with ticks every 0.1 and numbers under it.
   const int bar_w = std::max(1, std::min(width - 2 * gap, 256 * font));
   const int bar_h = 6 * font + 4;
   const int tick_h = 2 * font + 1;
-  const int legend_h = bar_h + tick_h + 2 + detail::kGlyphHeight * font + gap;
+  const int legend_h = bar_h + tick_h + 2 + detail::kLineHeight * font + gap;
   const int grid_h = rows * (cell_h + label_h) + (rows + 1) * gap;
   Image sheet = blank_image(width, grid_h + legend_h);
 

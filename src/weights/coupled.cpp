@@ -190,7 +190,10 @@ CoupledResult solve_coupled(const Eigen::SparseMatrix<double>& Q, const Blocks& 
     Eigen::VectorXd zvec = precond(rvec), p = zvec;
     double rz = rvec.dot(zvec);
     const double cnorm = std::max(c.norm(), 1e-300);
-    for (int cg = 0; cg < 2000 && rvec.norm() > 1e-14 * cnorm && !cancel; ++cg) {
+    // Inexact early steps: the tolerance follows the outer residual (only the last steps
+    // need a tight solve; the certificate is computed independently below).
+    const double cg_tol = std::clamp(1e-2 * best_kkt, 1e-13, 1e-4);
+    for (int cg = 0; cg < 1000 && rvec.norm() > cg_tol * cnorm && !cancel; ++cg) {
       const Eigen::VectorXd Sp = S(p);
       const double alpha = rz / p.dot(Sp);
       mu += alpha * p;

@@ -80,6 +80,24 @@ TEST(Dmat, ColumnMajorAsLibiglWritesIt) {
   EXPECT_EQ(read_dmat(q), expected);
 }
 
+TEST(Dmat, NumberForms) {
+  TempDir dir;
+  // A leading '+', an exponent that underflows to zero, integers as doubles.
+  const std::string p = dir.write("n.dmat", "+1 4\n+1.5\n1e-400\n-2\n4.9e-324\n");
+  const Eigen::MatrixXd W = read_dmat(p);
+  ASSERT_EQ(W.rows(), 4);
+  EXPECT_EQ(W(0, 0), 1.5);
+  EXPECT_EQ(W(1, 0), 0.0);
+  EXPECT_EQ(W(2, 0), -2.0);
+  EXPECT_GT(W(3, 0), 0.0);
+  const std::string bad = dir.write("b.dmat", "1 2\n+-1\n2\n");
+  EXPECT_PARSE_ERROR(read_dmat(bad), bad, 2, "expected a number, got '+-1'");
+  const std::string bad_int = dir.write("c.dmat", "+-1 2\n");
+  EXPECT_PARSE_ERROR(read_dmat(bad_int), bad_int, 1, "column count: expected an integer");
+  const std::string plus = dir.write("d.dmat", "1 2\n+\n2\n");
+  EXPECT_PARSE_ERROR(read_dmat(plus), plus, 2, "expected a number, got '+'");
+}
+
 TEST(Dmat, EmptyMatrices) {
   TempDir dir;
   for (const auto& [rows, cols] : {std::pair{0, 0}, std::pair{5, 0}, std::pair{0, 3}}) {
@@ -139,7 +157,8 @@ TEST(Dmat, BinaryErrors) {
   EXPECT_PARSE_ERROR(read_dmat(extra), extra, 0, "needs 48 bytes of data but the file has 51");
   const std::string huge = dir.write("huge.dmat", "0 0\n100000 100000\n" + good.substr(8));
   EXPECT_PARSE_ERROR(read_dmat(huge), huge, 0, "needs 80000000000 bytes of data");
-  const std::string giant = dir.write("giant.dmat", "0 0\n2147483647 2147483647\n" + good.substr(8));
+  const std::string giant =
+      dir.write("giant.dmat", "0 0\n2147483647 2147483647\n" + good.substr(8));
   EXPECT_PARSE_ERROR(read_dmat(giant), giant, 0, "needs 4611686014132420609 x 8 bytes");
   const std::string no_dims = dir.write("nodims.dmat", "0 0\n");
   EXPECT_EQ(read_dmat(no_dims).size(), 0);  // "0 0" alone: an empty ASCII matrix
@@ -198,6 +217,7 @@ TEST(IoAtomicWrite, FailuresNameThePathAndLeaveNoTemporary) {
   }
   expect_only(dir, {"sub"});
   EXPECT_THROW(write_file_atomic("", "x"), Error);
+  EXPECT_THROW(write_file_atomic(dir.file("sub") + "/", "x"), Error);
 }
 
 }  // namespace

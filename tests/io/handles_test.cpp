@@ -57,6 +57,11 @@ TEST(Handles, ValidateErrors) {
       {[](Handles& H) { H = Handles(); }, {"rig.tgf: ", "no handles"}},
       {[](Handles& H) { H.C.conservativeResize(4, 4); }, {"2 or 3 columns, got 4"}},
       {[](Handles& H) { H.C(2, 1) = std::nan(""); }, {"bone 0 (parent joint)", "not finite"}},
+      {[](Handles& H) {
+         H.C.conservativeResize(5, 3);
+         H.C.row(4).setConstant(std::nan(""));
+       },
+       {"handle vertex 4 has a position that is not finite"}},
       {[](Handles& H) { H.P(1) = 7; }, {"point handle 1", "references handle vertex 7"}},
       {[](Handles& H) { H.P(1) = 0; },
        {"point handle 1 uses the same handle vertex as point handle 0"}},

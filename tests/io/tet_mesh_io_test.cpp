@@ -107,6 +107,8 @@ TEST(IoMedit, Errors) {
       {"Tetrahedra\n1\n1 2 3 5 0\n" + v4, 1,
        "tetrahedron 1 of this section references vertex 5 but there are 4 vertices"},
       {v4 + v4, 7, "a second Vertices section"},
+      {"Tetrahedra\n1\n1 2 3 0 0\n" + v4, 3,
+       "tetrahedron 1 references vertex 0 (indices start at 1)"},
       {v4 + "Edges\n1\n1 x 0\n", 9, "Edges row 1: expected a number, got 'x'"},
       {v4 + "Edges\n2\n1 2 0\n", 9, "unexpected end of file"},
   };
@@ -126,6 +128,12 @@ TEST(IoMedit, WriteRejectsBadMeshes) {
   m = two_tets();
   m.T.resize(1, 3);
   EXPECT_INVALID_INPUT(write_medit(dir.file("bad.mesh"), m), "4 columns");
+  m = two_tets();
+  m.V.conservativeResize(5, 2);
+  EXPECT_INVALID_INPUT(write_medit(dir.file("bad.mesh"), m), "V must have 3 columns");
+  m = two_tets();
+  m.F.resize(1, 4);
+  EXPECT_INVALID_INPUT(write_medit(dir.file("bad.mesh"), m), "F must have 3 columns");
   EXPECT_FALSE(std::filesystem::exists(dir.file("bad.mesh")));
 }
 

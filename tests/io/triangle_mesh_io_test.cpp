@@ -102,6 +102,8 @@ TEST(IoObj, WriteObjRejectsBadInput) {
   EXPECT_INVALID_INPUT(write_obj(dir.file("x.obj"), V, F), "x.obj", "vertex 3");
   EXPECT_INVALID_INPUT(write_obj(dir.file("x.obj"), Eigen::MatrixXd(3, 4), Eigen::MatrixXi()),
                        "got 4");
+  EXPECT_INVALID_INPUT(write_obj(dir.file("x.obj"), V, Eigen::MatrixXi::Zero(1, 2)),
+                       "at least 3 columns");
   EXPECT_FALSE(std::filesystem::exists(dir.file("x.obj")));
 }
 
@@ -369,6 +371,47 @@ TEST(IoPly, IntCountsAndInt32Indices) {
   const TriMesh m = read_triangle_mesh(p);
   EXPECT_EQ(m.F.row(0), Eigen::RowVector3i(0, 1, 2));
   EXPECT_EQ(m.V(1, 0), 1.0);
+}
+
+TEST(IoPly, EveryScalarType) {
+  for (bool big : {false, true}) {
+    TempDir dir;
+    Bytes b(big);
+    const int xyz[3][3] = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}};
+    for (const auto& v : xyz) {
+      b.put<std::int8_t>(static_cast<std::int8_t>(v[0]));
+      b.put<std::int16_t>(static_cast<std::int16_t>(v[1]));
+      b.put<std::uint16_t>(static_cast<std::uint16_t>(v[2]));
+      b.put<std::uint32_t>(7).put<std::int32_t>(-7).put<std::uint8_t>(1).put<double>(0.5);
+    }
+    b.put<std::uint16_t>(3).put<std::int16_t>(0).put<std::int16_t>(1).put<std::int16_t>(2);
+    b.put<std::uint8_t>(2).put<std::int8_t>(-1).put<std::int8_t>(1);
+    const std::string p = dir.write(
+        "t.ply", std::string("ply\nformat ") +
+                     (big ? "binary_big_endian" : "binary_little_endian") +
+                     " 1.0\nelement vertex 3\nproperty char x\nproperty int16 y\n"
+                     "property uint16 z\nproperty uint a\nproperty int b\nproperty uint8 c\n"
+                     "property float64 d\nelement face 1\n"
+                     "property list ushort short vertex_indices\nproperty list uchar char tags\n"
+                     "end_header\n" +
+                     b.str());
+    const TriMesh m = read_triangle_mesh(p);
+    EXPECT_EQ(m.V.row(1), Eigen::RowVector3d(1, 0, 0));
+    EXPECT_EQ(m.V.row(2), Eigen::RowVector3d(0, 1, 0));
+    EXPECT_EQ(m.F.row(0), Eigen::RowVector3i(0, 1, 2));
+  }
+  // A negative char index is out of range.
+  TempDir dir;
+  Bytes b(false);
+  for (float c : {0.f, 0.f, 0.f, 1.f, 0.f, 0.f, 0.f, 1.f, 0.f}) b.put<float>(c);
+  b.put<std::uint8_t>(3).put<std::int8_t>(0).put<std::int8_t>(-2).put<std::int8_t>(1);
+  const std::string p = dir.write("c.ply",
+                                  "ply\nformat binary_little_endian 1.0\nelement vertex 3\n"
+                                  "property float x\nproperty float y\nproperty float z\n"
+                                  "element face 1\nproperty list uchar char vertex_indices\n"
+                                  "end_header\n" +
+                                      b.str());
+  EXPECT_PARSE_ERROR(read_triangle_mesh(p), p, 0, "face 0 references vertex -2");
 }
 
 TEST(IoPly, HeaderErrors) {

@@ -434,10 +434,11 @@ TEST(RenderContactSheet, RejectsBadInput) {
 }
 
 TEST(RenderFont, GlyphsAreDistinctAndFitTheCell) {
-  std::set<std::array<std::uint8_t, 7>> seen;
+  std::set<std::array<std::uint8_t, 8>> seen;  // rows and offset
   for (int c = 32; c <= 126; ++c) {
     const std::uint8_t* g = bbw::detail::glyph(static_cast<char>(c));
-    std::array<std::uint8_t, 7> rows;
+    std::array<std::uint8_t, 8> rows;
+    rows[7] = static_cast<std::uint8_t>(bbw::detail::glyph_offset(static_cast<char>(c)));
     bool any = false;
     for (int r = 0; r < 7; ++r) {
       rows[r] = g[r];
@@ -448,4 +449,6 @@ TEST(RenderFont, GlyphsAreDistinctAndFitTheCell) {
     EXPECT_TRUE(seen.insert(rows).second) << "glyph " << static_cast<char>(c) << " repeats";
   }
   EXPECT_EQ(bbw::detail::glyph('\n'), bbw::detail::glyph('?'));
+  for (char c : std::string("gpqy")) EXPECT_EQ(bbw::detail::glyph_offset(c), bbw::detail::kDescent);
+  for (char c : std::string("abjP9 ")) EXPECT_EQ(bbw::detail::glyph_offset(c), 0);
 }
