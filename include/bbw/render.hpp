@@ -17,13 +17,15 @@ struct Image {
 
 // Colour map of a per-vertex scalar s (#V, values in [0,1]) on triangles F (#F by 3):
 // V #V by 2 (drawn as is, y up) or #V by 3 (orthographic view along -z after a fixed
-// tilt, z-buffered, Lambert shaded). Isolines every 0.1. The shape fills a size x size
-// tile with a margin; background white.
+// tilt, z-buffered, Lambert shaded). Isolines at 0.1 ... 0.9; non-finite values are drawn
+// grey. The shape fills a size x size tile (1 <= size <= 4096, else InvalidInput) with a
+// margin; background white.
 Image render_scalar(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F, const Eigen::VectorXd& s,
                     int size = 256);
 
 // Tiles images left to right, top to bottom, `columns` per row, each captioned with
-// labels[i] (built-in bitmap font; may be empty).
+// labels[i] (built-in bitmap font; may be empty), with a colour bar for [0,1] below.
+// Throws InvalidInput for no tiles, columns < 1 or a label count that does not match.
 Image contact_sheet(const std::vector<Image>& tiles, const std::vector<std::string>& labels,
                     int columns);
 

@@ -126,6 +126,8 @@ CoupledResult solve_coupled(const Eigen::SparseMatrix<double>& Q, const Blocks& 
   double best_kkt = INFINITY;
   Eigen::MatrixXd best = X;
 
+  double cg_scale = 1e-2;  // inner tolerance relative to the outer residual
+  int cg_cap = 1000;
   for (int it = 1; it <= opt.max_iter && !cancel; ++it) {
     res.report.iterations = it;
     // Every vertex keeps at least one free handle (the largest), or sum = 1 is infeasible.
@@ -192,8 +194,8 @@ CoupledResult solve_coupled(const Eigen::SparseMatrix<double>& Q, const Blocks& 
     const double cnorm = std::max(c.norm(), 1e-300);
     // Inexact early steps: the tolerance follows the outer residual (only the last steps
     // need a tight solve; the certificate is computed independently below).
-    const double cg_tol = std::clamp(1e-2 * best_kkt, 1e-13, 1e-4);
-    for (int cg = 0; cg < 1000 && rvec.norm() > cg_tol * cnorm && !cancel; ++cg) {
+    const double cg_tol = std::clamp(cg_scale * best_kkt, 1e-14, 1e-4);
+    for (int cg = 0; cg < cg_cap && rvec.norm() > cg_tol * cnorm && !cancel; ++cg) {
       const Eigen::VectorXd Sp = S(p);
       const double alpha = rz / p.dot(Sp);
       mu += alpha * p;
@@ -231,7 +233,13 @@ CoupledResult solve_coupled(const Eigen::SparseMatrix<double>& Q, const Blocks& 
         if (!active[j][i] && X(i, j) < 0.0) changes.push_back({i, j, -X(i, j) * A.coeff(i, i)});
         if (active[j][i] && G(i, j) - mu[i] < 0.0) changes.push_back({i, j, mu[i] - G(i, j)});
       }
-    if (changes.empty()) break;
+    if (changes.empty()) {
+      // The active sets are settled and only the inner solve's accuracy is missing.
+      if (cg_tol <= 1e-14) break;
+      cg_scale *= 1e-2;
+      cg_cap = 10000;
+      continue;
+    }
     if (static_cast<int>(changes.size()) > change_limit) {
       std::nth_element(changes.begin(), changes.begin() + change_limit, changes.end(),
                        [](const Change& a, const Change& b) { return a.violation > b.violation; });
