@@ -19,9 +19,9 @@ struct BoxQpOptions {
   int threads = 0;     // 0: hardware threads
   // ADMM iterations on all columns at once before the exact active-set phase (one
   // factorisation of A + rho I serves them all); 0 disables it.
-  int admm_iterations = 0;     // at most this many
-  double admm_tol = 1e-5;      // stop when max |x - z| over all columns is below
-  double admm_rho = 0.0;  // 0: automatic, admm_rho_scale * mean(diag A)
+  int admm_iterations = 0;  // at most this many
+  double admm_tol = 1e-6;   // a column stops once max |x - z| is below this
+  double admm_rho = 0.0;    // 0: automatic, admm_rho_scale * mean(diag A)
   double admm_rho_scale = 1e-3;
   std::atomic<bool>* cancel = nullptr;       // set to stop early (status cancelled)
   std::atomic<int>* columns_done = nullptr;  // incremented as columns finish

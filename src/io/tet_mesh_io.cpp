@@ -243,7 +243,8 @@ std::vector<long long> read_tetgen_header(const std::string& path, io::LineCurso
   for (std::size_t i = 0; i < tok.size(); ++i) {
     h[i] = io::parse_integer(tok[i], path, lines.line_number(), "header");
     if (h[i] < 0) throw ParseError(path, lines.line_number(), "header: negative value");
-    if (h[i] > io::max_count) throw ParseError(path, lines.line_number(), "header: value too large");
+    if (h[i] > io::max_count)
+      throw ParseError(path, lines.line_number(), "header: value too large");
   }
   return h;
 }

@@ -266,22 +266,33 @@ BoxQpResult solve_box_qp(const Eigen::SparseMatrix<double>& A, const Eigen::Matr
       const double alpha = 1.6;
       constexpr int kMem = 5;
       const Eigen::MatrixXd Rp = to_perm(R);
-      Eigen::MatrixXd v = Eigen::MatrixXd::Zero(n, k), x(n, k), p(n, k);
+      Eigen::MatrixXd v = Eigen::MatrixXd::Zero(n, k), x, p;
       std::vector<Eigen::MatrixXd> dF(k, Eigen::MatrixXd(n, kMem)), dG(k, Eigen::MatrixXd(n, kMem));
       Eigen::MatrixXd prevF(n, k), prevG(n, k);
       std::vector<int> hist(k, 0);
       std::vector<double> best(k, INFINITY);
-      for (int it = 0; it < opt.admm_iterations; ++it) {
-        p = v.cwiseMax(0.0).cwiseMin(1.0);
-        x = Rp + rho * (2.0 * p - v);
+      // Columns still iterating: a column leaves once its residual is below admm_tol, so
+      // the shared solve only carries the slow ones.
+      std::vector<int> live(k);
+      for (int j = 0; j < k; ++j) live[j] = j;
+      for (int it = 0; it < opt.admm_iterations && !live.empty(); ++it) {
+        const int ka = static_cast<int>(live.size());
+        p.resize(n, ka);
+        x.resize(n, ka);
+        for (int q = 0; q < ka; ++q) {
+          p.col(q) = v.col(live[q]).cwiseMax(0.0).cwiseMin(1.0);
+          x.col(q) = Rp.col(live[q]) + rho * (2.0 * p.col(q) - v.col(live[q]));
+        }
         f.solve(x);
         res.admm_iterations = it + 1;
-        double worst = 0.0;
-        for (int j = 0; j < k; ++j) {
-          const Eigen::VectorXd F = alpha * (x.col(j) - p.col(j));  // T(v) - v
+        std::vector<int> still;
+        for (int q = 0; q < ka; ++q) {
+          const int j = live[q];
+          const Eigen::VectorXd F = alpha * (x.col(q) - p.col(q));  // T(v) - v
           const Eigen::VectorXd G = v.col(j) + F;                   // T(v)
           const double fn = F.cwiseAbs().maxCoeff() / alpha;        // = |x - P(v)|_inf
-          worst = std::max(worst, fn);
+          if (fn <= opt.admm_tol) continue;
+          still.push_back(j);
           if (fn > 2.0 * best[j]) hist[j] = 0;  // the accelerated step went wrong: restart
           best[j] = std::min(best[j], fn);
           if (hist[j] == 0) {
@@ -301,7 +312,7 @@ BoxQpResult solve_box_qp(const Eigen::SparseMatrix<double>& A, const Eigen::Matr
           prevG.col(j) = G;
           ++hist[j];
         }
-        if (worst <= opt.admm_tol) break;
+        live.swap(still);
         if (opt.cancel && opt.cancel->load()) break;
       }
       const Eigen::MatrixXd z = v.cwiseMax(0.0).cwiseMin(1.0), u = v - z;

@@ -64,7 +64,9 @@ TEST(Dmat, BinaryRoundTripIsExact) {
   EXPECT_EQ(bytes.size(), 8u + 6u * 8u);
   double first;
   std::memcpy(&first, bytes.data() + 8, 8);  // little-endian hosts: column-major order
-  if (std::endian::native == std::endian::little) EXPECT_EQ(first, 0.1);
+  if (std::endian::native == std::endian::little) {
+    EXPECT_EQ(first, 0.1);
+  }
   EXPECT_EQ(read_dmat(p), W);
 }
 
