@@ -30,8 +30,8 @@ struct BbwOptions {
   int max_iter = 200;  // active-set iterations per handle
   int threads = 0;     // worker threads over handles; 0: all hardware threads
   // At most this many (Anderson-accelerated) ADMM iterations on all handles at once, with
-  // one shared factorisation, to predict the active sets before the exact phase; they stop
-  // once max |x - z| <= 1e-5. 0 starts from the unconstrained solution.
+  // one shared factorisation, to predict the active sets before the exact phase; a handle
+  // stops once its max |x - z| <= 1e-6. 0 starts from the unconstrained solution.
   int admm_iterations = 500;
   double admm_rho_scale = 3e-3;  // ADMM penalty rho = scale * mean(diag Q_ff)
   ProgressFn progress;
