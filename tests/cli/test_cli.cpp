@@ -55,8 +55,8 @@ class Cli : public ::testing::Test {
 
 TEST_F(Cli, WeightsWritesDmatAndReport) {
   const CliRun r = run_bbw("weights " + p("bar.obj") + " " + p("bar.tgf") + " -o " + p("W.dmat") +
-                            " --normalize none --report " + p("report.json"),
-                        dir_);
+                               " --normalize none --report " + p("report.json"),
+                           dir_);
   ASSERT_EQ(r.code, 0) << r.err;
   const Eigen::MatrixXd W = bbw::read_dmat(p("W.dmat"));
   EXPECT_EQ(W.rows(), 451);
@@ -122,8 +122,8 @@ TEST_F(Cli, RefusesToOverwriteAnInput) {
 
 TEST_F(Cli, NotConvergedExitsThreeWithoutWeights) {
   const CliRun r = run_bbw("weights " + p("bar.obj") + " " + p("bar.tgf") + " -o " + p("W.dmat") +
-                            " --max-iter 1 --admm 0 --tol 1e-15 --report " + p("r.json"),
-                        dir_);
+                               " --max-iter 1 --admm 0 --tol 1e-15 --report " + p("r.json"),
+                           dir_);
   EXPECT_EQ(r.code, 3) << r.err;
   EXPECT_FALSE(fs::exists(p("W.dmat")));
   EXPECT_TRUE(fs::exists(p("r.json")));
