@@ -15,6 +15,7 @@
 
 #include "bbw/error.hpp"
 #include "qp/cholmod_factor.hpp"
+#include "qp/parallel.hpp"
 
 namespace bbw {
 
@@ -26,28 +27,6 @@ double seconds_since(Clock::time_point t0) {
 }
 
 enum : char { kFree = 0, kLower = 1, kUpper = 2 };
-
-int resolve_threads(int requested) {
-  if (requested > 0) return requested;
-  const unsigned hw = std::thread::hardware_concurrency();
-  return hw ? static_cast<int>(hw) : 1;
-}
-
-// Runs f(column, worker) for every column on `threads` workers.
-template <class F>
-void parallel_columns(int k, int threads, F&& f) {
-  std::atomic<int> next{0};
-  auto work = [&](int worker) {
-    for (int j = next++; j < k; j = next++) f(j, worker);
-  };
-  if (threads <= 1 || k <= 1) {
-    work(0);
-    return;
-  }
-  std::vector<std::thread> pool;
-  for (int t = 0; t < threads; ++t) pool.emplace_back(work, t);
-  for (auto& t : pool) t.join();
-}
 
 // g = A x - r for one column.
 void gradient(const Eigen::SparseMatrix<double>& A, const Eigen::VectorXd& x,
@@ -69,12 +48,6 @@ double projected_norm(const Eigen::VectorXd& x, const Eigen::VectorXd& g) {
     m = std::max(m, std::abs(v));
   }
   return m;
-}
-
-std::uint64_t hash_state(const std::vector<char>& s) {
-  std::uint64_t h = 1469598103934665603ull;
-  for (char c : s) h = (h ^ static_cast<unsigned char>(c)) * 1099511628211ull;
-  return h;
 }
 
 struct Problem {
@@ -179,7 +152,7 @@ HandleReport solve_column(const Problem& P, int j, const Eigen::VectorXd& r,
     for (const Change& c : changes) state[c.i] = c.to;
     // Anti-cycling: a state seen before means the full PDAS step is cycling; from then on
     // take only the largest violations, halving the budget each time it happens again.
-    if (!seen.insert(hash_state(state)).second)
+    if (!seen.insert(detail::hash_labels(state)).second)
       change_limit = std::max(1, std::min(change_limit, static_cast<int>(changes.size())) / 2);
   }
   x_out = best;
@@ -228,7 +201,7 @@ BoxQpResult solve_box_qp(const Eigen::SparseMatrix<double>& A, const Eigen::Matr
   BoxQpResult res;
   res.X.resize(n, k);
   res.columns.resize(k);
-  res.threads = std::max(1, std::min(resolve_threads(opt.threads), k));
+  res.threads = std::max(1, std::min(detail::resolve_threads(opt.threads), k));
   if (n == 0) return res;
 
   auto t0 = Clock::now();
@@ -348,7 +321,7 @@ BoxQpResult solve_box_qp(const Eigen::SparseMatrix<double>& A, const Eigen::Matr
   const Eigen::VectorXd diag = A.diagonal();
   const Problem P{A, diag, pos, kkt_scale};
   res.X = X0.cwiseMax(0.0).cwiseMin(1.0);
-  parallel_columns(k, res.threads, [&](int j, int w) {
+  detail::parallel_for(k, res.threads, [&](int j, int w) {
     res.columns[j] =
         solve_column(P, j, R.col(j), state0[j], res.X.col(j), opt, *factors[w], scratches[w]);
     if (opt.columns_done) ++*opt.columns_done;

@@ -17,6 +17,7 @@
 #include "bbw/error.hpp"
 #include "bbw/qp.hpp"
 #include "qp/cholmod_factor.hpp"
+#include "qp/parallel.hpp"
 
 namespace bbw {
 
@@ -51,27 +52,12 @@ namespace detail {
 namespace {
 using Clock = std::chrono::steady_clock;
 
-template <class F>
-void parallel_for(int k, int threads, F&& f) {
-  std::atomic<int> next{0};
-  auto work = [&] {
-    for (int j = next++; j < k; j = next++) f(j);
-  };
-  if (threads <= 1 || k <= 1) {
-    work();
-    return;
-  }
-  std::vector<std::thread> pool;
-  for (int t = 0; t < threads; ++t) pool.emplace_back(work);
-  for (auto& t : pool) t.join();
-}
-
-std::uint64_t hash_active(const std::vector<std::vector<char>>& act) {
+std::uint64_t hash_all(const std::vector<std::vector<char>>& labels) {
   std::uint64_t h = 1469598103934665603ull;
-  for (const auto& a : act)
-    for (char c : a) h = (h ^ static_cast<unsigned char>(c)) * 1099511628211ull;
+  for (const auto& l : labels) h = hash_labels(l, h);
   return h;
 }
+
 }  // namespace
 
 CoupledResult solve_coupled(const Eigen::SparseMatrix<double>& Q, const Blocks& blocks,
@@ -145,7 +131,7 @@ CoupledResult solve_coupled(const Eigen::SparseMatrix<double>& Q, const Blocks& 
     for (int j = 0; j < m; ++j)
       for (int i = 0; i < n; ++i) D[i] += !active[j][i];
     std::atomic<bool> failed{false};
-    parallel_for(m, threads, [&](int j) {
+    parallel_for(m, threads, [&](int j, int) {
       F[j].clear();
       for (int i = 0; i < n; ++i)
         if (!active[j][i]) F[j].push_back(i);
@@ -160,7 +146,7 @@ CoupledResult solve_coupled(const Eigen::SparseMatrix<double>& Q, const Blocks& 
     // Y = sum_j E_j A_Fj^-1 E_j^T Z, column by column of Z (handles in parallel).
     auto apply = [&](const Eigen::VectorXd& z, Eigen::MatrixXd& per_handle) {
       per_handle.setZero(n, m);
-      parallel_for(m, threads, [&](int j) {
+      parallel_for(m, threads, [&](int j, int) {
         Eigen::MatrixXd rhs(F[j].size(), 1);
         for (size_t q = 0; q < F[j].size(); ++q) rhs(q, 0) = z[F[j][q]];
         factor[j]->solve(rhs);
@@ -170,7 +156,7 @@ CoupledResult solve_coupled(const Eigen::SparseMatrix<double>& Q, const Blocks& 
     Eigen::MatrixXd Y(n, m);
     {
       Y.setZero();
-      parallel_for(m, threads, [&](int j) {
+      parallel_for(m, threads, [&](int j, int) {
         Eigen::MatrixXd rhs(F[j].size(), 1);
         for (size_t q = 0; q < F[j].size(); ++q) rhs(q, 0) = R(F[j][q], j);
         factor[j]->solve(rhs);
@@ -246,7 +232,7 @@ CoupledResult solve_coupled(const Eigen::SparseMatrix<double>& Q, const Blocks& 
       changes.resize(change_limit);
     }
     for (const Change& ch : changes) active[ch.j][ch.i] = !active[ch.j][ch.i];
-    if (!seen.insert(hash_active(active)).second)
+    if (!seen.insert(hash_all(active)).second)
       change_limit = std::max(1, std::min(change_limit, static_cast<int>(changes.size())) / 2);
   }
   if (old_blas > 0) set_blas_threads(old_blas);

@@ -1,0 +1,42 @@
+// Private: the small concurrency and bookkeeping helpers the active-set solvers share.
+#pragma once
+
+#include <atomic>
+#include <cstdint>
+#include <thread>
+#include <vector>
+
+namespace bbw::detail {
+
+// Worker count for a request (0: all hardware threads).
+inline int resolve_threads(int requested) {
+  if (requested > 0) return requested;
+  const unsigned hw = std::thread::hardware_concurrency();
+  return hw ? static_cast<int>(hw) : 1;
+}
+
+// Runs f(j, worker) for every j in [0, k) on `threads` workers, dynamically scheduled
+// (handles differ widely in cost).
+template <class F>
+void parallel_for(int k, int threads, F&& f) {
+  std::atomic<int> next{0};
+  auto work = [&](int worker) {
+    for (int j = next++; j < k; j = next++) f(j, worker);
+  };
+  if (threads <= 1 || k <= 1) {
+    work(0);
+    return;
+  }
+  std::vector<std::thread> pool;
+  for (int t = 0; t < threads; ++t) pool.emplace_back(work, t);
+  for (auto& t : pool) t.join();
+}
+
+// FNV-1a hash of an active-set labelling, to detect a cycling iteration.
+inline std::uint64_t hash_labels(const std::vector<char>& s,
+                                 std::uint64_t h = 1469598103934665603ull) {
+  for (char c : s) h = (h ^ static_cast<unsigned char>(c)) * 1099511628211ull;
+  return h;
+}
+
+}  // namespace bbw::detail
