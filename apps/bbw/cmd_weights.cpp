@@ -14,8 +14,8 @@ namespace bbw::cli {
 
 namespace {
 
-nlohmann::json report_json(const Rig* rig, const Eigen::MatrixXd& V, const Eigen::MatrixXi& T,
-                           const Handles& H, const BoundaryConditions& bc, const BbwOptions& opt,
+nlohmann::json report_json(const Eigen::MatrixXd& V, const Eigen::MatrixXi& T, const Handles& H,
+                           const BoundaryConditions& bc, const BbwOptions& opt,
                            const BbwResult& res) {
   using nlohmann::json;
   json j;
@@ -49,7 +49,6 @@ nlohmann::json report_json(const Rig* rig, const Eigen::MatrixXd& V, const Eigen
     per.push_back(e);
   }
   j[opt.normalize == Normalize::constraint ? "coupled" : "per_handle"] = per;
-  (void)rig;
   return j;
 }
 
@@ -75,8 +74,8 @@ int run_weights(const WeightsArgs& a) {
   const Domain& D = rig.file.domain;
   const BbwResult res = solve_with_progress(D.V, D.T, rig.bc, a.options);
   if (!a.report.empty())
-    write_file_atomic(
-        a.report, report_json(&rig, D.V, D.T, rig.handles, rig.bc, a.options, res).dump(2) + "\n");
+    write_file_atomic(a.report,
+                      report_json(D.V, D.T, rig.handles, rig.bc, a.options, res).dump(2) + "\n");
   std::fprintf(stderr, "bbw weights: %s\n", res.brief_report().c_str());
   if (!res.ok()) {
     std::fprintf(stderr,
@@ -106,7 +105,7 @@ int run_demo(const DemoArgs& a) {
   if (ex.T.cols() == 3) write_obj(dir + "domain.obj", V3, ex.T);
   write_dmat(dir + "weights.dmat", res.W);
   write_file_atomic(dir + "report.json",
-                    report_json(nullptr, ex.V, ex.T, ex.H, bc, opt, res).dump(2) + "\n");
+                    report_json(ex.V, ex.T, ex.H, bc, opt, res).dump(2) + "\n");
   // A contact sheet: one colour map per handle.
   const Eigen::MatrixXi F = ex.T.cols() == 3 ? ex.T : boundary_faces(ex.T);
   std::vector<Image> tiles;
