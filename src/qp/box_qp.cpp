@@ -234,13 +234,17 @@ BoxQpResult solve_box_qp(const Eigen::SparseMatrix<double>& A, const Eigen::Matr
       // ADMM on x = z, z in the box, u the scaled dual, over-relaxation alpha, written as
       // its fixed-point map on v = xh + u (then z = P(v), u = v - P(v), P the projection):
       //   x = (A + rho I)^-1 (r + rho (2 P(v) - v)),   v <- v + alpha (x - P(v)),
-      // and accelerated per column by Anderson (type II, memory kMem) with a restart when a
+      // and accelerated per column by Anderson (type II, memory mem) with a restart when a
       // step makes the residual grow (Zhang, O'Donoghue, Boyd 2020).
       const double alpha = 1.6;
-      constexpr int kMem = 5;
+      // Memory 5, less when the history (2 mem n k doubles) would pass 1 GiB (thousands of
+      // handles): mem 0 is plain ADMM, slower to predict but as exact in the end.
+      const double per_slot = 2.0 * n * k * sizeof(double);
+      const int mem =
+          static_cast<int>(std::clamp(std::floor(double(1 << 30) / per_slot), 0.0, 5.0));
       const Eigen::MatrixXd Rp = to_perm(R);
       Eigen::MatrixXd v = Eigen::MatrixXd::Zero(n, k), x, p;
-      std::vector<Eigen::MatrixXd> dF(k, Eigen::MatrixXd(n, kMem)), dG(k, Eigen::MatrixXd(n, kMem));
+      std::vector<Eigen::MatrixXd> dF(k, Eigen::MatrixXd(n, mem)), dG(k, Eigen::MatrixXd(n, mem));
       Eigen::MatrixXd prevF(n, k), prevG(n, k);
       std::vector<int> hist(k, 0);
       std::vector<double> best(k, INFINITY);
@@ -268,11 +272,11 @@ BoxQpResult solve_box_qp(const Eigen::SparseMatrix<double>& A, const Eigen::Matr
           still.push_back(j);
           if (fn > 2.0 * best[j]) hist[j] = 0;  // the accelerated step went wrong: restart
           best[j] = std::min(best[j], fn);
-          if (hist[j] == 0) {
+          if (hist[j] == 0 || mem == 0) {
             v.col(j) = G;
           } else {
-            const int m = std::min(hist[j], kMem);
-            const int slot = (hist[j] - 1) % kMem;
+            const int m = std::min(hist[j], mem);
+            const int slot = (hist[j] - 1) % mem;
             dF[j].col(slot) = F - prevF.col(j);
             dG[j].col(slot) = G - prevG.col(j);
             const auto DF = dF[j].leftCols(m);
