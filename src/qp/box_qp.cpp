@@ -21,10 +21,8 @@ namespace bbw {
 
 namespace {
 
-using Clock = std::chrono::steady_clock;
-double seconds_since(Clock::time_point t0) {
-  return std::chrono::duration<double>(Clock::now() - t0).count();
-}
+using detail::Clock;
+using detail::seconds_since;
 
 enum : char { kFree = 0, kLower = 1, kUpper = 2 };
 

@@ -1,12 +1,18 @@
-// Private: the small concurrency and bookkeeping helpers the active-set solvers share.
+// Private: the small concurrency, timing and bookkeeping helpers the solvers share.
 #pragma once
 
 #include <atomic>
+#include <chrono>
 #include <cstdint>
 #include <thread>
 #include <vector>
 
 namespace bbw::detail {
+
+using Clock = std::chrono::steady_clock;
+inline double seconds_since(Clock::time_point t0) {
+  return std::chrono::duration<double>(Clock::now() - t0).count();
+}
 
 // Worker count for a request (0: all hardware threads).
 inline int resolve_threads(int requested) {

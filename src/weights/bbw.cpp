@@ -12,16 +12,15 @@
 #include "bbw/qp.hpp"
 #include "bbw/weights.hpp"
 #include "qp/cholmod_factor.hpp"
+#include "qp/parallel.hpp"
 #include "weights/coupled.hpp"
 #include "weights/sparse_util.hpp"
 
 namespace bbw {
 
 namespace {
-using Clock = std::chrono::steady_clock;
-double seconds_since(Clock::time_point t0) {
-  return std::chrono::duration<double>(Clock::now() - t0).count();
-}
+using detail::Clock;
+using detail::seconds_since;
 
 SolveStatus worst(SolveStatus a, SolveStatus b) {
   auto rank = [](SolveStatus s) {

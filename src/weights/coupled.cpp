@@ -50,8 +50,6 @@ double kkt_residual_coupled(const Eigen::SparseMatrix<double>& Q, const Eigen::M
 namespace detail {
 
 namespace {
-using Clock = std::chrono::steady_clock;
-
 std::uint64_t hash_all(const std::vector<std::vector<char>>& labels) {
   std::uint64_t h = 1469598103934665603ull;
   for (const auto& l : labels) h = hash_labels(l, h);
@@ -112,36 +110,43 @@ CoupledResult solve_coupled(const Eigen::SparseMatrix<double>& Q, const Blocks& 
   double best_kkt = INFINITY;
   Eigen::MatrixXd best = X;
 
+  const Eigen::VectorXd diag = A.diagonal();
+  Eigen::VectorXd D(n);  // free handles per vertex
+  bool sets_changed = true;
   double cg_scale = 1e-2;  // inner tolerance relative to the outer residual
   int cg_cap = 1000;
   for (int it = 1; it <= opt.max_iter && !cancel; ++it) {
     res.report.iterations = it;
-    // Every vertex keeps at least one free handle (the largest), or sum = 1 is infeasible.
-    for (int i = 0; i < n; ++i) {
-      bool any = false;
-      for (int j = 0; j < m && !any; ++j) any = !active[j][i];
-      if (!any) {
-        int jbest = 0;
-        for (int j = 1; j < m; ++j)
-          if (X(i, j) > X(i, jbest)) jbest = j;
-        active[jbest][i] = 0;
+    // Refactorise only when the active sets moved (not when only the inner solve is
+    // tightened).
+    if (sets_changed) {
+      // Every vertex keeps at least one free handle (the largest), or sum = 1 is infeasible.
+      for (int i = 0; i < n; ++i) {
+        bool any = false;
+        for (int j = 0; j < m && !any; ++j) any = !active[j][i];
+        if (!any) {
+          int jbest = 0;
+          for (int j = 1; j < m; ++j)
+            if (X(i, j) > X(i, jbest)) jbest = j;
+          active[jbest][i] = 0;
+        }
       }
-    }
-    Eigen::VectorXd D = Eigen::VectorXd::Zero(n);
-    for (int j = 0; j < m; ++j)
-      for (int i = 0; i < n; ++i) D[i] += !active[j][i];
-    std::atomic<bool> failed{false};
-    parallel_for(m, threads, [&](int j, int) {
-      F[j].clear();
-      for (int i = 0; i < n; ++i)
-        if (!active[j][i]) F[j].push_back(i);
-      std::sort(F[j].begin(), F[j].end(), [&](int a, int b) { return pos[a] < pos[b]; });
-      if (!factor[j]) factor[j] = std::make_unique<CholmodFactor>();
-      if (!factor[j]->factorize(principal_submatrix(A, F[j], scratch[j]))) failed = true;
-    });
-    if (failed) {
-      res.report.status = SolveStatus::numerical_failure;
-      break;
+      D.setZero();
+      for (int j = 0; j < m; ++j)
+        for (int i = 0; i < n; ++i) D[i] += !active[j][i];
+      std::atomic<bool> failed{false};
+      parallel_for(m, threads, [&](int j, int) {
+        F[j].clear();
+        for (int i = 0; i < n; ++i)
+          if (!active[j][i]) F[j].push_back(i);
+        std::sort(F[j].begin(), F[j].end(), [&](int a, int b) { return pos[a] < pos[b]; });
+        if (!factor[j]) factor[j] = std::make_unique<CholmodFactor>();
+        if (!factor[j]->factorize(principal_submatrix(A, F[j], scratch[j]))) failed = true;
+      });
+      if (failed) {
+        res.report.status = SolveStatus::numerical_failure;
+        break;
+      }
     }
     // Y = sum_j E_j A_Fj^-1 E_j^T Z, column by column of Z (handles in parallel).
     auto apply = [&](const Eigen::VectorXd& z, Eigen::MatrixXd& per_handle) {
@@ -216,7 +221,7 @@ CoupledResult solve_coupled(const Eigen::SparseMatrix<double>& Q, const Blocks& 
     std::vector<Change> changes;
     for (int j = 0; j < m; ++j)
       for (int i = 0; i < n; ++i) {
-        if (!active[j][i] && X(i, j) < 0.0) changes.push_back({i, j, -X(i, j) * A.coeff(i, i)});
+        if (!active[j][i] && X(i, j) < 0.0) changes.push_back({i, j, -X(i, j) * diag[i]});
         if (active[j][i] && G(i, j) - mu[i] < 0.0) changes.push_back({i, j, mu[i] - G(i, j)});
       }
     if (changes.empty()) {
@@ -224,6 +229,7 @@ CoupledResult solve_coupled(const Eigen::SparseMatrix<double>& Q, const Blocks& 
       if (cg_tol <= 1e-14) break;
       cg_scale *= 1e-2;
       cg_cap = 10000;
+      sets_changed = false;
       continue;
     }
     if (static_cast<int>(changes.size()) > change_limit) {
@@ -232,6 +238,7 @@ CoupledResult solve_coupled(const Eigen::SparseMatrix<double>& Q, const Blocks& 
       changes.resize(change_limit);
     }
     for (const Change& ch : changes) active[ch.j][ch.i] = !active[ch.j][ch.i];
+    sets_changed = true;
     if (!seen.insert(hash_all(active)).second)
       change_limit = std::max(1, std::min(change_limit, static_cast<int>(changes.size())) / 2);
   }
@@ -244,7 +251,7 @@ CoupledResult solve_coupled(const Eigen::SparseMatrix<double>& Q, const Blocks& 
       res.report.at_lower += best(i, j) == 0.0;
       res.report.at_upper += best(i, j) == 1.0;
     }
-  res.report.seconds = std::chrono::duration<double>(Clock::now() - t0).count();
+  res.report.seconds = seconds_since(t0);
   return res;
 }
 

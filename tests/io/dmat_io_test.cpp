@@ -116,11 +116,7 @@ TEST(Dmat, EmptyMatrices) {
 
 TEST(Dmat, AsciiErrors) {
   TempDir dir;
-  struct Case {
-    std::string text;
-    long line;
-    std::string reason;
-  };
+  using Case = test::TextErrorCase;
   const Case cases[] = {
       {"", 0, "empty file"},
       {"3\n", 1, "expected \"#cols #rows\", got 1 values"},

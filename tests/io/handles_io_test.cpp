@@ -77,11 +77,7 @@ TEST(Tgf, PointsOnlyAndNoFinalSeparator) {
 TEST(Tgf, Errors) {
   TempDir dir;
   const std::string j3 = "1 0 0 0\n2 1 0 0\n3 2 0 0\n#\n";  // lines 1-4
-  struct Case {
-    std::string text;
-    long line;
-    std::string reason;
-  };
+  using Case = test::TextErrorCase;
   const Case cases[] = {
       {"", 0, "no joints"},
       {"#\n1 2\n", 1, "no joints"},
@@ -227,11 +223,7 @@ TEST(HandlesJson, OpenPolylineIn3dAndForest) {
 
 TEST(HandlesJson, Errors) {
   TempDir dir;
-  struct Case {
-    std::string text;
-    long line;
-    std::string reason;
-  };
+  using Case = test::TextErrorCase;
   const std::string arm =
       R"("joints": [{"name": "a", "position": [0,0]}, {"name": "b", "position": [1,0]}, [2,0]])";
   const Case cases[] = {

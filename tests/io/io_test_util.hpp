@@ -108,4 +108,12 @@ void check_invalid_input(F&& f, std::initializer_list<std::string> parts) {
 #define EXPECT_INVALID_INPUT(statement, ...) \
   ::bbw::test::check_invalid_input([&] { (void)(statement); }, {__VA_ARGS__})
 
+// One row of a reader's error table: file contents, the line the error must name (0:
+// none) and a part of the reason.
+struct TextErrorCase {
+  std::string text;
+  long line;
+  std::string reason;
+};
+
 }  // namespace bbw::test

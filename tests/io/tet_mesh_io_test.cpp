@@ -79,11 +79,7 @@ TEST(IoMedit, ElementsBeforeVertices) {
 TEST(IoMedit, Errors) {
   TempDir dir;
   const std::string v4 = "Vertices\n4\n0 0 0 0\n1 0 0 0\n0 1 0 0\n0 0 1 0\n";  // lines 1-6
-  struct Case {
-    std::string text;
-    long line;
-    std::string reason;
-  };
+  using Case = test::TextErrorCase;
   const Case cases[] = {
       {"", 0, "no tetrahedra"},
       {v4, 0, "no tetrahedra"},

@@ -110,11 +110,7 @@ TEST(IoObj, WriteObjRejectsBadInput) {
 TEST(IoObj, Errors) {
   TempDir dir;
   const std::string tri = "v 0 0 0\nv 1 0 0\nv 0 1 0\n";
-  struct Case {
-    std::string text;
-    long line;
-    std::string reason;
-  };
+  using Case = test::TextErrorCase;
   const Case cases[] = {
       {"v 1 2\n", 1, "vertex 1: expected 3 coordinates, got 2"},
       {tri + "v 1 nan 2\nf 1 2 3\n", 4, "vertex 4: coordinate 'nan' is not finite"},
@@ -203,11 +199,7 @@ TEST(IoOff, HeaderVariants) {
 TEST(IoOff, Errors) {
   TempDir dir;
   const std::string v3 = "0 0 0\n1 0 0\n0 1 0\n";
-  struct Case {
-    std::string text;
-    long line;
-    std::string reason;
-  };
+  using Case = test::TextErrorCase;
   const Case cases[] = {
       {"", 0, "empty file"},
       {"# only a comment\n", 0, "empty file"},
@@ -420,11 +412,7 @@ TEST(IoPly, HeaderErrors) {
   const std::string f = "element face 1\nproperty list uchar int vertex_indices\n";
   const std::string fmt = "ply\nformat ascii 1.0\n";
   const std::string data = "0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n";
-  struct Case {
-    std::string text;
-    long line;
-    std::string reason;
-  };
+  using Case = test::TextErrorCase;
   const Case cases[] = {
       {"", 1, "not a PLY file"},
       {"plx\n", 1, "not a PLY file"},
@@ -607,11 +595,7 @@ TEST(IoStl, BinaryMergesIdenticalCorners) {
 TEST(IoStl, AsciiErrors) {
   TempDir dir;
   const std::string open = "solid s\nfacet normal 0 0 1\nouter loop\n";
-  struct Case {
-    std::string text;
-    long line;
-    std::string reason;
-  };
+  using Case = test::TextErrorCase;
   const Case cases[] = {
       {open + "vertex 0 0\n", 4, "facet 1 vertex: expected 3 coordinates, got 2"},
       {open + "vertex 0 nan 0\n", 4, "not finite"},
