@@ -21,6 +21,7 @@ find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(Threads REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(CLI11 REQUIRED)
+find_package(TinyGLTF REQUIRED)
 find_path(CHOLMOD_INCLUDE_DIR cholmod.h PATH_SUFFIXES suitesparse REQUIRED)
 find_library(CHOLMOD_LIBRARY cholmod REQUIRED)
 find_library(SUITESPARSECONFIG_LIBRARY suitesparseconfig REQUIRED)
@@ -32,16 +33,51 @@ set(BBW_WARNINGS -Wall -Wextra -Wpedantic -Wshadow -Wno-unused-parameter -Wno-re
 
 # Core library: mesh, io, fem, qp, weights, render. No global state, no printing.
 file(GLOB BBW_CORE_SOURCES CONFIGURE_DEPENDS src/*/*.cpp)
+list(FILTER BBW_CORE_SOURCES EXCLUDE REGEX "/src/(meshing|copyleft)/")
 add_library(bbw_core STATIC ${BBW_CORE_SOURCES})
 target_include_directories(bbw_core PUBLIC include PRIVATE src ${CHOLMOD_INCLUDE_DIR} ${STB_INCLUDE_DIR})
 target_link_libraries(bbw_core PUBLIC Eigen3::Eigen Threads::Threads
-  PRIVATE nlohmann_json::nlohmann_json ${CHOLMOD_LIBRARY} ${SUITESPARSECONFIG_LIBRARY} ${OPENBLAS_LIBRARY} ${CMAKE_DL_LIBS})
+  PRIVATE nlohmann_json::nlohmann_json TinyGLTF::TinyGLTF ${CHOLMOD_LIBRARY} ${SUITESPARSECONFIG_LIBRARY} ${OPENBLAS_LIBRARY} ${CMAKE_DL_LIBS})
 target_compile_options(bbw_core PRIVATE ${BBW_WARNINGS})
+
+# Copyleft back-ends, each behind one function in its own target (licences in README):
+# bbw_cdt2 wraps CGAL's 2D constrained Delaunay triangulation and Mesh_2 refinement (GPL-3.0+),
+# bbw_tetgen wraps TetGen (AGPL-3.0).
+find_package(CGAL REQUIRED)
+find_library(TETGEN_LIBRARY tet REQUIRED)
+find_path(TETGEN_INCLUDE_DIR tetgen.h REQUIRED)
+file(GLOB BBW_CDT2_SOURCES CONFIGURE_DEPENDS src/copyleft/cdt2/*.cpp)
+file(GLOB BBW_TETGEN_SOURCES CONFIGURE_DEPENDS src/copyleft/tetgen/*.cpp)
+file(GLOB BBW_MESHING_SOURCES CONFIGURE_DEPENDS src/meshing/*.cpp)
+set(BBW_MESHING_TARGETS)
+if(BBW_CDT2_SOURCES)
+  add_library(bbw_cdt2 STATIC ${BBW_CDT2_SOURCES})
+  target_include_directories(bbw_cdt2 PUBLIC src)
+  target_link_libraries(bbw_cdt2 PUBLIC Eigen3::Eigen PRIVATE CGAL::CGAL)
+  target_compile_options(bbw_cdt2 PRIVATE ${BBW_WARNINGS})
+  list(APPEND BBW_MESHING_TARGETS bbw_cdt2)
+endif()
+if(BBW_TETGEN_SOURCES)
+  add_library(bbw_tetgen STATIC ${BBW_TETGEN_SOURCES})
+  target_include_directories(bbw_tetgen PUBLIC src PRIVATE ${TETGEN_INCLUDE_DIR})
+  target_compile_definitions(bbw_tetgen PRIVATE TETLIBRARY)
+  target_link_libraries(bbw_tetgen PUBLIC Eigen3::Eigen PRIVATE ${TETGEN_LIBRARY})
+  target_compile_options(bbw_tetgen PRIVATE ${BBW_WARNINGS})
+  list(APPEND BBW_MESHING_TARGETS bbw_tetgen)
+endif()
+# Meshing (shapes, PSLGs, winding numbers, embedding) on top of the core and the back-ends.
+if(BBW_MESHING_SOURCES)
+  add_library(bbw_meshing STATIC ${BBW_MESHING_SOURCES})
+  target_include_directories(bbw_meshing PUBLIC include PRIVATE src ${STB_INCLUDE_DIR})
+  target_link_libraries(bbw_meshing PUBLIC bbw_core PRIVATE ${BBW_MESHING_TARGETS} nlohmann_json::nlohmann_json)
+  target_compile_options(bbw_meshing PRIVATE ${BBW_WARNINGS})
+  set(BBW_MESHING_TARGETS bbw_meshing)
+endif()
 
 # The command line.
 file(GLOB BBW_CLI_SOURCES CONFIGURE_DEPENDS apps/bbw/*.cpp)
 add_executable(bbw ${BBW_CLI_SOURCES})
-target_link_libraries(bbw PRIVATE bbw_core CLI11::CLI11 nlohmann_json::nlohmann_json)
+target_link_libraries(bbw PRIVATE bbw_core ${BBW_MESHING_TARGETS} CLI11::CLI11 nlohmann_json::nlohmann_json)
 target_compile_options(bbw PRIVATE ${BBW_WARNINGS})
 
 if(BBW_BUILD_TESTS)
@@ -51,7 +87,7 @@ if(BBW_BUILD_TESTS)
   file(GLOB BBW_TEST_SOURCES CONFIGURE_DEPENDS tests/*/*.cpp)
   add_executable(bbw_tests ${BBW_TEST_SOURCES})
   target_include_directories(bbw_tests PRIVATE src tests)
-  target_link_libraries(bbw_tests PRIVATE bbw_core GTest::gtest_main nlohmann_json::nlohmann_json)
+  target_link_libraries(bbw_tests PRIVATE bbw_core ${BBW_MESHING_TARGETS} GTest::gtest_main nlohmann_json::nlohmann_json)
   target_compile_options(bbw_tests PRIVATE ${BBW_WARNINGS})
   target_compile_definitions(bbw_tests PRIVATE
     BBW_SHARED_DATA="${CMAKE_CURRENT_SOURCE_DIR}/../shared/data"
@@ -60,4 +96,9 @@ if(BBW_BUILD_TESTS)
   # Heavy cases (real meshes, the armadillo) are tests named Heavy*; the sanitizer
   # build skips them (see scripts/test.sh).
   gtest_discover_tests(bbw_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 1800)
+endif()
+
+option(BBW_FUZZ "Build the libFuzzer targets (needs clang)" OFF)
+if(BBW_FUZZ AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/CMakeLists.txt)
+  add_subdirectory(fuzz)
 endif()

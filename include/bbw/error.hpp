@@ -42,4 +42,18 @@ class InvalidInput : public Error {
   using Error::Error;
 };
 
+// Long work (meshing, solving) stopped because its progress callback returned false (the
+// user pressed Ctrl-C, cancelled in a viewer, or a time limit passed).
+class Cancelled : public Error {
+ public:
+  using Error::Error;
+};
+
+// The work would need more memory than allowed (e.g. a factorisation larger than
+// --max-memory); what() gives the estimate and the limit.
+class ResourceLimit : public Error {
+ public:
+  using Error::Error;
+};
+
 }  // namespace bbw

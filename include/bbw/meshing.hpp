@@ -1,0 +1,99 @@
+// Domain meshing: from a shape and its handles to a conforming quality mesh, and the
+// embedding of the user's own mesh in it.
+//
+// 2D: outlines (SVG, PNG, the boundary of a planar mesh) are meshed by a constrained
+// Delaunay triangulation with Delaunay refinement; point handles become vertices, bones and
+// cage edges constrained segments, so the boundary conditions are exact by construction.
+// 3D: closed surfaces are meshed by TetGen with handle samples inserted; messy surfaces go
+// through the robust path (tetrahedralise the points, keep the tets inside by the
+// generalised winding number). Which path ran, and why, is in the report.
+#pragma once
+
+#include <Eigen/Core>
+#include <string>
+#include <vector>
+
+#include "bbw/handles.hpp"
+#include "bbw/mesh.hpp"
+#include "bbw/weights.hpp"
+
+namespace bbw {
+
+// A 2D shape: closed polygonal loops (each #n by 2, not repeating its first point), in the
+// units of its source (SVG user units; PNG pixels with x right, y down, origin at the
+// image's top-left corner). The shape is the set of points inside an odd number of loops
+// (even-odd), so holes are loops nested inside outlines, whatever their orientation.
+struct Shape2D {
+  std::vector<Eigen::MatrixXd> loops;
+  std::string source;  // file name, for messages
+};
+
+// SVG: every <path> (M/L/H/V/C/S/Q/T/A/Z, absolute and relative), <polygon>, <polyline>
+// (closed), <rect>, <circle>, <ellipse>, with transforms applied; curves flattened so no
+// point of the curve is farther than flatten_tol (user units) from the polyline.
+Shape2D read_svg_shape(const std::string& path, double flatten_tol = 0.1);
+// PNG: the shape is the opaque pixels (alpha >= 128) of an image with an alpha channel,
+// else the pixels whose colour differs from the top-left pixel's; contours traced on the
+// pixel boundaries and simplified (Douglas-Peucker) to simplify_tol pixels.
+Shape2D read_png_shape(const std::string& path, double simplify_tol = 0.5);
+// The boundary loops of a planar triangle mesh (V #V by 3 with constant z, or #V by 2).
+Shape2D mesh_outline(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F, const std::string& name);
+// By extension: ".svg", ".png", or a planar triangle mesh (OBJ/OFF/PLY/STL).
+Shape2D read_shape_2d(const std::string& path);
+
+struct MeshingOptions {
+  double min_angle = 25.0;    // 2D: smallest triangle angle in degrees (at most ~33)
+  double radius_edge = 1.5;   // 3D: TetGen's quality bound q (circumradius / shortest edge)
+  double max_area = 0.0;      // 2D: largest triangle area (0: from target_elements)
+  double max_volume = 0.0;    // 3D: largest tet volume (0: from target_elements)
+  int target_elements = 0;    // wanted element count when no max area/volume (0: default)
+  bool force_robust = false;  // 3D: always take the winding-number path
+  ProgressFn progress;        // optional; returning false cancels (throws Cancelled)
+};
+
+struct MeshingReport {
+  std::string method;  // "cdt2", "tetgen", "winding-number"
+  std::string reason;  // why this method (e.g. why the robust path was taken)
+  std::vector<std::string> notes;  // anything else the user should know
+  double seconds = 0.0;
+  long vertices = 0;
+  long elements = 0;
+};
+
+// A meshed domain and its handles in the domain's dimension (#C by dim), matched to it:
+// every point handle is a vertex and every bone and cage edge is covered by domain
+// vertices with spacing no larger than the local edge length.
+struct MeshedDomain {
+  Domain domain;
+  Handles handles;
+  MeshingReport report;
+};
+
+// Throws InvalidInput naming the handle when a point handle lies outside the shape or a
+// bone / cage edge leaves it, and naming the component when a part of the shape touches no
+// handle. A closed cage (CE forming a loop) that encloses the shape makes the cage interior
+// the domain with the shape's outline embedded as constraints.
+MeshedDomain mesh_shape_2d(const Shape2D& shape, const Handles& H, const MeshingOptions& opt);
+// surface: a triangle surface (V #V by 3, F #F by 3), closed or not.
+MeshedDomain mesh_surface_3d(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F, const Handles& H,
+                             const MeshingOptions& opt);
+
+// Generalised winding number (Jacobson et al. 2013) of the triangle soup (V, F) at each row
+// of Q (#Q by 3): 1 inside a closed, outward-oriented surface, 0 outside, and a smooth
+// in-between for open or messy surfaces.
+Eigen::VectorXd winding_number(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F,
+                               const Eigen::MatrixXd& Q);
+
+// Where each point of P (#P by dim) lies in the domain: element index and barycentric
+// coordinates (#P by dim+1, summing to 1). Points outside by at most snap_tol (relative to
+// the domain's bounding-box diagonal) snap to the nearest element; farther points throw
+// InvalidInput naming the point.
+struct Embedding {
+  Eigen::VectorXi element;
+  Eigen::MatrixXd bary;
+};
+Embedding embed_points(const Domain& domain, const Eigen::MatrixXd& P, double snap_tol = 1e-3);
+// Interpolates per-vertex values W (#domain.V by k) at the embedded points: #P by k.
+Eigen::MatrixXd interpolate(const Domain& domain, const Embedding& E, const Eigen::MatrixXd& W);
+
+}  // namespace bbw
