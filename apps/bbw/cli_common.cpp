@@ -7,6 +7,7 @@
 
 #include "bbw/error.hpp"
 #include "bbw/mesh.hpp"
+#include "resources.hpp"
 
 namespace bbw::cli {
 
@@ -16,6 +17,7 @@ ProgressBar::~ProgressBar() {
 }
 
 bool ProgressBar::update(double fraction, const char* stage) {
+  if (interrupted()) return false;  // Ctrl-C: the library stops at its next check
   if (!tty_) return true;
   const int permille = static_cast<int>(fraction * 1000.0);
   if (permille == last_permille_ && last_stage_ == stage) return true;
@@ -31,7 +33,6 @@ bool ProgressBar::update(double fraction, const char* stage) {
 }
 
 ProgressFn ProgressBar::fn() {
-  if (!tty_) return {};
   return [this](double f, const char* s) { return update(f, s); };
 }
 
@@ -48,8 +49,8 @@ Rig load_rig(const std::string& domain_path, const std::string& handles_path) {
   validate_domain(rig.file.domain, domain_path);
   Handles H = read_handles(handles_path);
   validate_handles(H, handles_path);
-  rig.handles = handles_for_dim(H, rig.file.domain.dim(), rig.file.plane_z);
   try {
+    rig.handles = handles_for_dim(H, rig.file.domain.dim(), rig.file.plane_z);
     rig.bc = boundary_conditions(rig.file.domain.V, rig.file.domain.T, rig.handles);
   } catch (const InvalidInput& e) {
     throw InvalidInput(handles_path + " on " + domain_path + ": " + e.what());
@@ -70,8 +71,9 @@ void write_weights(const std::string& path, const Eigen::MatrixXd& W, bool binar
 void refuse_overwrite(const std::string& out, const std::string& in) {
   namespace fs = std::filesystem;
   std::error_code ec;
-  if (fs::exists(out, ec) && fs::equivalent(out, in, ec))
-    throw Error(out + ": refusing to overwrite an input file");
+  for (const std::string& file : domain_files(in))  // a TetGen input is two files
+    if (fs::exists(out, ec) && fs::equivalent(out, file, ec))
+      throw Error(out + ": refusing to overwrite an input file");
 }
 
 std::string weight_name(const Handles& H, int j) {

@@ -2,11 +2,13 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <nlohmann/json.hpp>
 #include <string>
 
 #include "bbw/boundary_conditions.hpp"
 #include "bbw/handles.hpp"
 #include "bbw/io.hpp"
+#include "bbw/meshing.hpp"
 #include "bbw/weights.hpp"
 
 namespace bbw::cli {
@@ -14,10 +16,11 @@ namespace bbw::cli {
 // Exit codes (documented in the README).
 enum ExitCode : int {
   kOk = 0,
-  kUsage = 1,         // bad command line
-  kBadInput = 2,      // a file or its contents are invalid
-  kNotConverged = 3,  // the solver stopped without certifying its answer
-  kResources = 4,     // out of memory or another system failure
+  kUsage = 1,          // bad command line
+  kBadInput = 2,       // a file or its contents are invalid
+  kNotConverged = 3,   // the solver stopped without certifying its answer
+  kResources = 4,      // out of memory (or over --max-memory) or another system failure
+  kInterrupted = 130,  // Ctrl-C (SIGINT) or SIGTERM: stopped cleanly, nothing written
 };
 
 // A progress bar on stderr when it is a terminal; nothing otherwise.
@@ -44,6 +47,28 @@ struct Rig {
   BoundaryConditions bc;
 };
 Rig load_rig(const std::string& domain_path, const std::string& handles_path);
+
+// Automatic domain meshing for `weights` and `mesh` (apps/bbw/cmd_mesh.cpp).
+// A DOMAIN needs meshing when it is an SVG or PNG outline or a non-planar triangle surface
+// (OBJ, OFF, PLY, STL); a tet mesh is used as it is, and so is a planar triangle mesh unless
+// `remesh_planar` (then its outline is meshed).
+bool needs_meshing(const std::string& path, bool remesh_planar);
+struct MeshedRig {
+  MeshedDomain meshed;          // the domain, its handles (in its dimension) and the report
+  BoundaryConditions bc;        // on meshed.domain
+  Eigen::MatrixXd user_points;  // the user's own vertices (#P by dim) to write weights for;
+                                // empty for SVG / PNG (then the domain's vertices)
+  double snap_tol = 1e-6;       // how far outside the domain a user vertex may lie
+  double plane_z = 0.0;         // 2D: the z of the user's plane
+};
+MeshedRig mesh_rig(const std::string& shape_path, const std::string& handles_path,
+                   const MeshingOptions& opt);
+// Writes a domain: ".mesh" (Medit: tets with their boundary faces, or triangles) or ".obj"
+// (2D domains only, z = plane_z).
+void write_domain(const std::string& path, const Domain& D, double plane_z);
+// One line for stderr: "meshed with tetgen (why): V vertices, T tets in S s".
+std::string meshing_brief(const MeshingReport& r, int dim);
+nlohmann::json meshing_json(const MeshingReport& r);
 
 // Writes W by the extension of path: ".dmat" (ASCII, or binary when `binary`) or ".csv".
 void write_weights(const std::string& path, const Eigen::MatrixXd& W, bool binary);

@@ -9,6 +9,7 @@
 #include "bbw/render.hpp"
 #include "cli_common.hpp"
 #include "commands.hpp"
+#include "resources.hpp"
 
 namespace bbw::cli {
 
@@ -33,6 +34,7 @@ nlohmann::json report_json(const Eigen::MatrixXd& V, const Eigen::MatrixXi& T, c
   j["status"] = to_string(res.status);
   j["max_kkt"] = res.kkt;
   j["partition_error"] = res.partition_error;
+  j["memory_estimate_bytes"] = res.memory_estimate;
   j["min_weight"] = res.W.size() ? res.W.minCoeff() : 0.0;
   j["max_weight"] = res.W.size() ? res.W.maxCoeff() : 0.0;
   j["timings"] = {
@@ -63,6 +65,62 @@ BbwResult solve_with_progress(const Eigen::MatrixXd& V, const Eigen::MatrixXi& T
 
 }  // namespace
 
+// DOMAIN is a shape: mesh it, solve on the domain, write one row per vertex of the user's
+// shape (interpolated from the domain element containing it).
+static int run_weights_meshed(const WeightsArgs& a) {
+  MeshingOptions mo = a.meshing;
+  MeshedRig rig;
+  {
+    ProgressBar bar;
+    mo.progress = bar.fn();
+    rig = mesh_rig(a.domain, a.handles, mo);
+  }
+  const Domain& D = rig.meshed.domain;
+  std::fprintf(stderr, "bbw weights: %s\n", meshing_brief(rig.meshed.report, D.dim()).c_str());
+  // Embed before solving, so a vertex off the domain fails fast.
+  Embedding E;
+  if (rig.user_points.rows() > 0) {
+    try {
+      E = embed_points(D, rig.user_points, rig.snap_tol);
+    } catch (const InvalidInput& e) {
+      throw InvalidInput(a.domain + ": " + e.what());
+    }
+  }
+  if (!a.domain_out.empty()) write_domain(a.domain_out, D, rig.plane_z);
+  const BbwResult res = solve_with_progress(D.V, D.T, rig.bc, a.options);
+  if (res.status == SolveStatus::cancelled && interrupted()) {
+    std::fprintf(stderr, "bbw weights: interrupted; %s not written\n", a.output.c_str());
+    return kInterrupted;
+  }
+  // Convex combinations of weights in [0, 1]; the clamp only removes rounding (1e-16).
+  const Eigen::MatrixXd W =
+      rig.user_points.rows() > 0
+          ? Eigen::MatrixXd(interpolate(D, E, res.W).cwiseMax(0.0).cwiseMin(1.0))
+          : res.W;
+  if (!a.report.empty()) {
+    nlohmann::json j = report_json(D.V, D.T, rig.meshed.handles, rig.bc, a.options, res);
+    j["meshing"] = meshing_json(rig.meshed.report);
+    j["output_rows"] = W.rows();
+    j["output_rows_are"] =
+        rig.user_points.rows() > 0 ? "the shape's vertices" : "the domain's vertices";
+    write_file_atomic(a.report, j.dump(2) + "\n");
+  }
+  std::fprintf(stderr, "bbw weights: %s\n", res.brief_report().c_str());
+  if (!res.ok()) {
+    std::fprintf(stderr,
+                 "bbw weights: error: the solver did not certify the weights (status %s, KKT "
+                 "%.3g > tol %.3g); %s not written\n",
+                 to_string(res.status), res.kkt, a.options.tol, a.output.c_str());
+    return kNotConverged;
+  }
+  write_weights(a.output, W, a.binary);
+  std::fprintf(
+      stderr, "bbw weights: wrote %ld x %ld weights (%s)\n", static_cast<long>(W.rows()),
+      static_cast<long>(W.cols()),
+      rig.user_points.rows() > 0 ? "one row per vertex of the shape" : "one row per domain vertex");
+  return kOk;
+}
+
 int run_weights(const WeightsArgs& a) {
   refuse_overwrite(a.output, a.domain);
   refuse_overwrite(a.output, a.handles);
@@ -70,9 +128,22 @@ int run_weights(const WeightsArgs& a) {
     refuse_overwrite(a.report, a.domain);
     refuse_overwrite(a.report, a.handles);
   }
+  if (!a.domain_out.empty()) {
+    refuse_overwrite(a.domain_out, a.domain);
+    refuse_overwrite(a.domain_out, a.handles);
+  }
+  if (needs_meshing(a.domain, a.remesh)) return run_weights_meshed(a);
+  if (!a.domain_out.empty())
+    throw Error("--domain-out: " + a.domain +
+                " is used as the domain as it is (nothing is "
+                "meshed; --remesh meshes a planar mesh's outline)");
   const Rig rig = load_rig(a.domain, a.handles);
   const Domain& D = rig.file.domain;
   const BbwResult res = solve_with_progress(D.V, D.T, rig.bc, a.options);
+  if (res.status == SolveStatus::cancelled && interrupted()) {
+    std::fprintf(stderr, "bbw weights: interrupted; %s not written\n", a.output.c_str());
+    return kInterrupted;
+  }
   if (!a.report.empty())
     write_file_atomic(a.report,
                       report_json(D.V, D.T, rig.handles, rig.bc, a.options, res).dump(2) + "\n");

@@ -2,7 +2,9 @@
 #pragma once
 
 #include <string>
+#include <vector>
 
+#include "bbw/meshing.hpp"
 #include "bbw/weights.hpp"
 
 namespace bbw::cli {
@@ -11,8 +13,19 @@ struct WeightsArgs {
   std::string domain, handles, output, report;
   bool binary = false;
   BbwOptions options;
+  // Automatic meshing (when DOMAIN is a shape, see needs_meshing).
+  std::string domain_out;  // save the meshed domain (.mesh / .obj)
+  bool remesh = false;     // mesh a planar triangle mesh's outline instead of using it
+  MeshingOptions meshing;
 };
 int run_weights(const WeightsArgs& a);
+
+// `bbw mesh SHAPE HANDLES -o domain.mesh|.obj`
+struct MeshArgs {
+  std::string shape, handles, output, report;
+  MeshingOptions meshing;
+};
+int run_mesh(const MeshArgs& a);
 
 struct DemoArgs {
   std::string out_dir = "out/demo";
@@ -27,5 +40,33 @@ struct BenchWeightsArgs {
   BbwOptions options;
 };
 int run_bench_weights(const BenchWeightsArgs& a);
+
+struct DeformArgs {
+  std::string shape, weights, handles, pose, output;
+  bool dqs = false;
+  int influences = 0;  // 0: every non-zero weight (exact)
+  int threads = 0;
+};
+int run_deform(const DeformArgs& a);
+
+struct BenchPoseArgs {
+  long vertices = 1200000;
+  int handles = 20;
+  int repeat = 10;
+  int threads = 0;
+  std::string data = "../shared/data";  // the hand is timed when DATA/rigs/hand.* exist
+  std::string hand_weights;             // else its weights are computed
+};
+int run_bench_pose(const BenchPoseArgs& a);
+
+struct ExportArgs {
+  std::string shape, weights, handles, output;
+  int influences = 4;
+  int weight_bits = 16;
+  bool side_bin = false;               // .gltf: the buffer in a side .bin, not embedded
+  std::vector<std::string> animation;  // one .bvh, or relative-rotation pose .dmat files
+  double frame_time = 1.0;             // seconds between poses
+};
+int run_export(const ExportArgs& a);
 
 }  // namespace bbw::cli

@@ -7,13 +7,17 @@
 #include "bbw/examples.hpp"
 #include "cli_common.hpp"
 #include "commands.hpp"
+#include "resources.hpp"
 
 using namespace bbw;
 using namespace bbw::cli;
 
 namespace {
 
-void add_solver_options(CLI::App* app, BbwOptions& opt, std::string& normalize) {
+// Solver options shared by `weights` and `bench weights`; `max_memory` is parsed after
+// the command line (its default is the machine's available memory).
+void add_solver_options(CLI::App* app, BbwOptions& opt, std::string& normalize,
+                        std::string& max_memory) {
   app->add_option("--normalize", normalize, "partition of unity: divide | none | constraint")
       ->check(CLI::IsMember({"divide", "none", "constraint"}))
       ->capture_default_str();
@@ -26,6 +30,37 @@ void add_solver_options(CLI::App* app, BbwOptions& opt, std::string& normalize) 
                   "solution)")
       ->check(CLI::NonNegativeNumber)
       ->capture_default_str();
+  app->add_option("--max-memory", max_memory,
+                  "refuse, before factorising, a solve estimated to need more memory than this "
+                  "(e.g. 8G; 0: no limit; default: the memory available now)");
+  app->add_option("--time-limit", opt.time_limit,
+                  "stop after this many seconds (exit 3, nothing written; 0: none)")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
+}
+
+// The --max-memory value in bytes: as given, or what the machine has available.
+double resolve_max_memory(const std::string& s) {
+  return s.empty() ? available_memory() : parse_bytes(s);
+}
+
+void add_meshing_options(CLI::App* app, MeshingOptions& m) {
+  app->add_option("--min-angle", m.min_angle, "2D: smallest triangle angle in degrees")
+      ->check(CLI::Range(0.0, 33.0))
+      ->capture_default_str();
+  app->add_option("--max-area", m.max_area, "2D: largest triangle area (0: from --elements)")
+      ->check(CLI::NonNegativeNumber);
+  app->add_option("--max-volume", m.max_volume, "3D: largest tet volume (0: from --elements)")
+      ->check(CLI::NonNegativeNumber);
+  app->add_option("--elements", m.target_elements,
+                  "wanted element count (0: set by the surface's resolution)")
+      ->check(CLI::NonNegativeNumber);
+  app->add_option("--radius-edge", m.radius_edge, "3D: TetGen's quality bound (q)")
+      ->check(CLI::Range(1.0, 10.0))
+      ->capture_default_str();
+  app->add_flag("--robust", m.force_robust,
+                "3D: always take the winding-number path (tetrahedralise the points, keep the "
+                "tets inside)");
 }
 
 }  // namespace
@@ -37,13 +72,32 @@ int main(int argc, char** argv) {
   WeightsArgs wa;
   std::string w_normalize = "divide";
   CLI::App* weights = app.add_subcommand("weights", "compute weights on a domain mesh");
-  weights->add_option("DOMAIN", wa.domain, "tet mesh (.mesh, .node/.ele) or planar triangle mesh")
+  weights
+      ->add_option("DOMAIN", wa.domain,
+                   "tet mesh (.mesh, .node/.ele) or planar triangle mesh, used as it is; or a "
+                   "shape to mesh first: triangle surface, .svg, .png")
       ->required();
   weights->add_option("HANDLES", wa.handles, "handles (.tgf or .json)")->required();
   weights->add_option("-o,--output", wa.output, "weights file (.dmat or .csv)")->required();
   weights->add_flag("--binary", wa.binary, "binary .dmat");
+  weights->add_option("--domain-out", wa.domain_out,
+                      "when DOMAIN is meshed: save the domain (.mesh 3D, .obj 2D)");
+  weights->add_flag("--remesh", wa.remesh,
+                    "mesh a planar triangle mesh's outline instead of using the mesh as it is");
+  add_meshing_options(weights, wa.meshing);
   weights->add_option("--report", wa.report, "write a JSON report (sizes, statuses, KKT, timings)");
-  add_solver_options(weights, wa.options, w_normalize);
+  std::string w_max_memory;
+  add_solver_options(weights, wa.options, w_normalize, w_max_memory);
+
+  MeshArgs ma;
+  CLI::App* mesh = app.add_subcommand(
+      "mesh", "mesh a shape (3D surface, SVG, PNG, planar mesh) with its handles embedded");
+  mesh->add_option("SHAPE", ma.shape, "triangle surface (.obj .off .ply .stl), .svg, .png")
+      ->required();
+  mesh->add_option("HANDLES", ma.handles, "handles (.tgf or .json)")->required();
+  mesh->add_option("-o,--output", ma.output, "domain (.mesh for 3D, .obj for 2D)")->required();
+  mesh->add_option("--report", ma.report, "write a JSON report (method, reason, sizes, time)");
+  add_meshing_options(mesh, ma.meshing);
 
   DemoArgs da;
   CLI::App* demo = app.add_subcommand("demo", "weights on a bundled example, with a picture");
@@ -64,7 +118,65 @@ int main(int argc, char** argv) {
   bench_w->add_option("--repeat", ba.repeat, "runs (the best time of each is kept)")
       ->check(CLI::PositiveNumber)
       ->capture_default_str();
-  add_solver_options(bench_w, ba.options, b_normalize);
+  std::string b_max_memory;
+  add_solver_options(bench_w, ba.options, b_normalize, b_max_memory);
+
+  DeformArgs dfa;
+  CLI::App* deform = app.add_subcommand("deform", "pose a shape by its weights (LBS or DQS)");
+  deform->add_option("SHAPE", dfa.shape, "triangle mesh, or tet mesh (.mesh, .node/.ele)")
+      ->required();
+  deform->add_option("W", dfa.weights, "weights (.dmat), #vertices x #handles")->required();
+  deform->add_option("HANDLES", dfa.handles, "handles (.tgf or .json)")->required();
+  deform
+      ->add_option("--pose", dfa.pose,
+                   "pose file (.json), relative bone rotations (.dmat) or motion (.bvh)")
+      ->required();
+  deform
+      ->add_option("-o,--output", dfa.output,
+                   "posed mesh (.obj); for a .bvh a pattern, e.g. posed_%04d.obj")
+      ->required();
+  deform->add_flag("--dqs", dfa.dqs, "dual quaternion skinning (rigid transforms only)");
+  deform
+      ->add_option("--influences", dfa.influences,
+                   "keep K influences per vertex (continuous top-k); default all")
+      ->check(CLI::PositiveNumber);
+  deform->add_option("--threads", dfa.threads, "worker threads (0: all cores)");
+
+  BenchPoseArgs bpa;
+  CLI::App* bench_p = bench->add_subcommand(
+      "pose",
+      "time LBS and DQS (4 influences) against a memory-streaming baseline (last "
+      "line: JSON)");
+  bench_p->add_option("--vertices", bpa.vertices, "vertices of the generated mesh")
+      ->capture_default_str();
+  bench_p->add_option("--handles", bpa.handles, "handles of the generated mesh")
+      ->capture_default_str();
+  bench_p->add_option("--repeat", bpa.repeat, "runs (the best time of each is kept)")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
+  bench_p->add_option("--threads", bpa.threads, "worker threads (0: all cores)");
+  bench_p->add_option("--data", bpa.data, "shared data folder, for the hand ('' skips it)")
+      ->capture_default_str();
+  bench_p->add_option("--hand-weights", bpa.hand_weights,
+                      "the hand's weights (.dmat); computed with bbw when not given");
+
+  ExportArgs ea;
+  CLI::App* exp = app.add_subcommand("export", "write a glTF 2.0 skinned mesh (.glb or .gltf)");
+  exp->add_option("SHAPE", ea.shape, "triangle mesh, or tet mesh (its boundary is exported)")
+      ->required();
+  exp->add_option("WEIGHTS", ea.weights, "weights (.dmat), one row per vertex of SHAPE")
+      ->required();
+  exp->add_option("HANDLES", ea.handles, "handles (.tgf or .json)")->required();
+  exp->add_option("-o,--output", ea.output, "rig.glb or rig.gltf")->required();
+  exp->add_option("--influences", ea.influences, "influences per vertex: 4 or 8")
+      ->capture_default_str();
+  exp->add_option("--weight-bits", ea.weight_bits, "stored weights: 8 or 16 bit")
+      ->capture_default_str();
+  exp->add_flag("--bin", ea.side_bin, ".gltf: write the buffer to a side .bin file");
+  exp->add_option("--animation", ea.animation,
+                  "a BVH motion, or pose .dmat files (relative bone rotations)");
+  exp->add_option("--frame-time", ea.frame_time, "seconds between poses (pose files)")
+      ->capture_default_str();
 
   try {
     app.parse(argc, argv);
@@ -73,19 +185,32 @@ int main(int argc, char** argv) {
     return rc == 0 ? kOk : kUsage;
   }
 
+  install_interrupt_handler();
   try {
     if (*weights) {
       wa.options.normalize = parse_normalize(w_normalize);
+      wa.options.max_memory = resolve_max_memory(w_max_memory);
       return run_weights(wa);
     }
     if (*demo) return run_demo(da);
+    if (*mesh) return run_mesh(ma);
+    if (*exp) return run_export(ea);
+    if (*deform) return run_deform(dfa);
+    if (*bench_p) return run_bench_pose(bpa);
     if (*bench_w) {
       ba.options.normalize = parse_normalize(b_normalize);
+      ba.options.max_memory = resolve_max_memory(b_max_memory);
       return run_bench_weights(ba);
     }
   } catch (const std::bad_alloc&) {
     std::fprintf(stderr, "bbw: error: out of memory\n");
     return kResources;
+  } catch (const ResourceLimit& e) {
+    std::fprintf(stderr, "bbw: error: %s\n", e.what());
+    return kResources;
+  } catch (const Cancelled& e) {
+    std::fprintf(stderr, "bbw: %s\n", e.what());
+    return interrupted() ? kInterrupted : kNotConverged;
   } catch (const Error& e) {
     std::fprintf(stderr, "bbw: error: %s\n", e.what());
     return kBadInput;

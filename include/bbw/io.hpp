@@ -5,6 +5,7 @@
 
 #include <Eigen/Core>
 #include <string>
+#include <vector>
 
 #include "bbw/handles.hpp"
 #include "bbw/mesh.hpp"
@@ -33,6 +34,10 @@ struct DomainFile {
   TriMesh tris;          // as read, when the file is a triangle mesh
 };
 DomainFile read_domain(const std::string& path);
+
+// The files read_domain opens for `path`: the path itself and, for TetGen ".node"/".ele",
+// its sibling. Outputs must not name any of them.
+std::vector<std::string> domain_files(const std::string& path);
 
 // Handles from libigl's TGF ("index x y z [ignored...]", "#", edges "a b [bone pseudo
 // cage]" 1-based, "#"), 3D positions. An edge without flags is a bone. Joints on no bone

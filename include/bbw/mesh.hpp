@@ -38,8 +38,10 @@ struct Domain {
 // True when every vertex of V (#V by 3) has the same z: the mesh is planar (2D).
 bool is_planar(const Eigen::MatrixXd& V);
 
-// Checks indices are in range and no simplex is degenerate (zero area/volume relative to
-// the domain's size); throws InvalidInput naming the first bad element.
+// Checks coordinates are finite, indices are in range, every vertex is used by an element
+// and no simplex is degenerate (zero area/volume relative to the domain's size; inverted
+// simplices are accepted); throws InvalidInput naming `name` and the first bad vertex or
+// element.
 void validate_domain(const Domain& domain, const std::string& name);
 
 }  // namespace bbw

@@ -30,13 +30,20 @@ struct Shape2D {
 
 // SVG: every <path> (M/L/H/V/C/S/Q/T/A/Z, absolute and relative), <polygon>, <polyline>
 // (closed), <rect>, <circle>, <ellipse>, with transforms applied; curves flattened so no
-// point of the curve is farther than flatten_tol (user units) from the polyline.
+// point of the curve is farther than flatten_tol (user units) from the polyline. Fill and
+// stroke are ignored (every shape is loops); <defs>, <clipPath>, ... are not drawn; the
+// root's viewBox is not applied (coordinates stay in user units, y down). Throws
+// ParseError (file, line) on malformed XML, path data, transforms or non-user units.
 Shape2D read_svg_shape(const std::string& path, double flatten_tol = 0.1);
-// PNG: the shape is the opaque pixels (alpha >= 128) of an image with an alpha channel,
-// else the pixels whose colour differs from the top-left pixel's; contours traced on the
-// pixel boundaries and simplified (Douglas-Peucker) to simplify_tol pixels.
+// PNG: the shape is the opaque pixels (alpha >= 128) of an image with an alpha channel
+// (one with some pixel below 128), else the pixels whose colour differs from the top-left
+// pixel's; contours traced on the pixel boundaries (marching squares on pixel centres:
+// corners cut by half-pixel diagonals, pixels touching at a corner are one shape, loops
+// never touch) and simplified (Douglas-Peucker) to simplify_tol pixels without making
+// segments meet. Throws ParseError for an unreadable file, InvalidInput for no shape.
 Shape2D read_png_shape(const std::string& path, double simplify_tol = 0.5);
-// The boundary loops of a planar triangle mesh (V #V by 3 with constant z, or #V by 2).
+// The boundary loops of a planar triangle mesh (V #V by 3 with constant z, or #V by 2):
+// the edges used by one triangle, chained; z is dropped.
 Shape2D mesh_outline(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F, const std::string& name);
 // By extension: ".svg", ".png", or a planar triangle mesh (OBJ/OFF/PLY/STL).
 Shape2D read_shape_2d(const std::string& path);
@@ -52,8 +59,8 @@ struct MeshingOptions {
 };
 
 struct MeshingReport {
-  std::string method;  // "cdt2", "tetgen", "winding-number"
-  std::string reason;  // why this method (e.g. why the robust path was taken)
+  std::string method;              // "cdt2", "tetgen", "winding-number"
+  std::string reason;              // why this method (e.g. why the robust path was taken)
   std::vector<std::string> notes;  // anything else the user should know
   double seconds = 0.0;
   long vertices = 0;
@@ -73,6 +80,12 @@ struct MeshedDomain {
 // bone / cage edge leaves it, and naming the component when a part of the shape touches no
 // handle. A closed cage (CE forming a loop) that encloses the shape makes the cage interior
 // the domain with the shape's outline embedded as constraints.
+// 2D details: H may have 2 columns or 3 with one constant z (dropped). Size: max_area, else
+// target_elements (default 5,000 triangles; the count lands within ~20%). min_angle in
+// [0, 34]; if refinement does not settle at a bound above 20.7 degrees (tiny input
+// angles) it is redone at 20.7 and the report says so. Handle vertices within 1e-9 of
+// the extent from the outline are snapped into it; exact duplicate points are merged.
+// Report: method "cdt2", notes with loops, holes, area, size bound, smallest angle.
 MeshedDomain mesh_shape_2d(const Shape2D& shape, const Handles& H, const MeshingOptions& opt);
 // surface: a triangle surface (V #V by 3, F #F by 3), closed or not.
 MeshedDomain mesh_surface_3d(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F, const Handles& H,

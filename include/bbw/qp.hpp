@@ -7,6 +7,7 @@
 #include <Eigen/Core>
 #include <Eigen/SparseCore>
 #include <atomic>
+#include <string>
 #include <vector>
 
 #include "bbw/weights.hpp"
@@ -23,6 +24,10 @@ struct BoxQpOptions {
   double admm_tol = 1e-6;   // a column stops once max |x - z| is below this
   double admm_rho = 0.0;    // 0: automatic, admm_rho_scale * mean(diag A)
   double admm_rho_scale = 1e-3;
+  // Bytes the solve may allocate (0: no limit). Before factorising, the solve estimates its
+  // peak from the symbolic analysis and throws ResourceLimit, with the estimate, when it
+  // is larger.
+  double max_memory = 0.0;
   std::atomic<bool>* cancel = nullptr;       // set to stop early (status cancelled)
   std::atomic<int>* columns_done = nullptr;  // incremented as columns finish
 };
@@ -31,6 +36,7 @@ struct BoxQpResult {
   Eigen::MatrixXd X;                  // #n by #k solutions, exactly within [0,1]
   std::vector<HandleReport> columns;  // #k outcomes
   double factor_nnz = 0.0;            // non-zeros of the factor of A
+  double memory_estimate = 0.0;       // estimated peak bytes of the solve
   double seconds_analyse = 0.0;       // ordering
   double seconds_warm = 0.0;          // unconstrained / ADMM warm start
   double seconds_active_set = 0.0;    // exact phase
@@ -53,6 +59,11 @@ struct KktScale {
 // The unconstrained solutions A^-1 R with one factorisation (the baseline the speed of
 // solve_box_qp is measured against). Throws Error when A is not positive definite.
 Eigen::MatrixXd solve_unconstrained(const Eigen::SparseMatrix<double>& A, const Eigen::MatrixXd& R);
+
+// Throws ResourceLimit when `need` bytes exceed `limit` (> 0); `what` says what needs them.
+void check_memory(double need, double limit, const std::string& what);
+// "1.5 GiB", "320 MiB", ...
+std::string format_bytes(double bytes);
 
 // Projected-gradient residual of x for the box QP: max over i of |g_i| where
 // 0 < x_i < 1, |min(g_i,0)| where x_i = 0, max(g_i,0) where x_i = 1, with g = A x - r.

@@ -23,6 +23,11 @@ struct Image {
 Image render_scalar(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F, const Eigen::VectorXd& s,
                     int size = 256);
 
+// The edges of triangles F (#F by 3) in dark grey over a light grey fill, framed exactly
+// as render_scalar frames the same (V, F) (2D as is, y up; 3D in its fixed view, no hidden
+// line removal), so the two tiles can be compared side by side.
+Image render_wireframe(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F, int size = 256);
+
 // Tiles images left to right, top to bottom, `columns` per row, each captioned with
 // labels[i] (built-in bitmap font; may be empty), with a colour bar for [0,1] below.
 // Throws InvalidInput for no tiles, columns < 1 or a label count that does not match.

@@ -34,6 +34,12 @@ struct BbwOptions {
   // stops once its max |x - z| <= 1e-6. 0 starts from the unconstrained solution.
   int admm_iterations = 500;
   double admm_rho_scale = 3e-3;  // ADMM penalty rho = scale * mean(diag Q_ff)
+  // Bytes the solve may allocate (0: no limit): before factorising, bbw() estimates its
+  // peak from the symbolic analysis and throws ResourceLimit with the estimate when it is
+  // larger, instead of being killed by the system later.
+  double max_memory = 0.0;
+  // Wall-clock seconds (0: none); the solve stops with status time_limit when they pass.
+  double time_limit = 0.0;
   ProgressFn progress;
   // True when the options are usable; otherwise false and *why says what is wrong.
   bool is_valid(std::string* why) const;
@@ -44,6 +50,7 @@ enum class SolveStatus {
   max_iterations,     // stopped at max_iter, residual above tol
   numerical_failure,  // a factorisation failed (matrix not positive definite)
   cancelled,          // the progress callback returned false
+  time_limit,         // BbwOptions::time_limit passed
 };
 const char* to_string(SolveStatus s);
 
@@ -72,8 +79,9 @@ struct BbwResult {
   double kkt = 0.0;                             // max KKT residual over handles
   double partition_error = 0.0;                 // max |sum_j W(i,j) - 1|
   BbwTimings timings;
-  int threads = 1;          // threads actually used
-  int admm_iterations = 0;  // ADMM iterations actually run
+  int threads = 1;               // threads actually used
+  int admm_iterations = 0;       // ADMM iterations actually run
+  double memory_estimate = 0.0;  // estimated peak bytes of the solve (see max_memory)
   bool ok() const { return status == SolveStatus::converged; }
   // One line for a CLI, e.g. "converged: 20 handles, max KKT 3.1e-10, 41 iterations".
   std::string brief_report() const;

@@ -7,6 +7,7 @@
 #include "bbw/error.hpp"
 #include "bbw/io.hpp"
 #include "io/io_util.hpp"
+#include "io/readers_text.hpp"
 
 namespace bbw {
 
@@ -76,7 +77,10 @@ Eigen::MatrixXd read_binary_dmat(const std::string& path, std::string_view data,
 }  // namespace
 
 Eigen::MatrixXd read_dmat(const std::string& path) {
-  const std::string data = io::read_file(path);
+  return io::read_dmat(path, io::read_file(path));
+}
+
+Eigen::MatrixXd io::read_dmat(const std::string& path, std::string_view data) {
   io::LineCursor lines(data);
   std::string_view line;
   if (!lines.next(line)) throw ParseError(path, 0, "empty file (expected \"#cols #rows\")");

@@ -14,6 +14,7 @@
 #include "bbw/error.hpp"
 #include "bbw/io.hpp"
 #include "io/io_util.hpp"
+#include "io/readers_text.hpp"
 
 namespace bbw {
 
@@ -448,7 +449,10 @@ std::string json_reason(const json::parse_error& e) {
 }  // namespace
 
 Handles read_handles_json(const std::string& path) {
-  const std::string text = io::read_file(path);
+  return io::read_handles_json(path, io::read_file(path));
+}
+
+Handles io::read_handles_json(const std::string& path, std::string_view text) {
   json root;
   try {
     root = json::parse(text, nullptr, /*allow_exceptions=*/true, /*ignore_comments=*/true);

@@ -9,6 +9,7 @@
 #include "bbw/io.hpp"
 #include "io/io_util.hpp"
 #include "io/mesh_readers.hpp"
+#include "io/readers_text.hpp"
 
 namespace bbw {
 
@@ -265,14 +266,14 @@ void check_row_index(const std::string& path, long line, std::string_view token,
   }
 }
 
-TetMesh read_tetgen(const std::string& node_path, const std::string& ele_path) {
+TetMesh read_tetgen(const std::string& node_path, std::string_view node_text,
+                    const std::string& ele_path, std::string_view ele_text) {
   std::vector<std::string_view> tok;
   TetMesh mesh;
   long long node_base = 0;
   long long nv = 0;
   {
-    const std::string text = io::read_file(node_path);
-    io::LineCursor lines(text);
+    io::LineCursor lines(node_text);
     const std::vector<long long> h = read_tetgen_header(node_path, lines, tok, 4);
     const long header_line = lines.line_number();
     nv = h[0];
@@ -309,8 +310,7 @@ TetMesh read_tetgen(const std::string& node_path, const std::string& ele_path) {
     mesh.V = to_matrix(xyz, 3);
   }
   {
-    const std::string text = io::read_file(ele_path);
-    io::LineCursor lines(text);
+    io::LineCursor lines(ele_text);
     const std::vector<long long> h = read_tetgen_header(ele_path, lines, tok, 3);
     const long header_line = lines.line_number();
     const long long nt = h[0];
@@ -384,8 +384,13 @@ bool is_tet_extension(const std::string& ext) {
 TetMesh read_tet_mesh(const std::string& path) {
   const std::string ext = io::lower_extension(path);
   if (ext == ".mesh") return read_medit(path, io::read_file(path));
-  if (ext == ".node") return read_tetgen(path, tetgen_sibling(path, ".ele"));
-  if (ext == ".ele") return read_tetgen(tetgen_sibling(path, ".node"), path);
+  if (ext == ".node" || ext == ".ele") {
+    const std::string node = ext == ".node" ? path : tetgen_sibling(path, ".node");
+    const std::string ele = ext == ".ele" ? path : tetgen_sibling(path, ".ele");
+    // The .node first, so a missing mesh is reported by the file the user named.
+    const std::string node_text = io::read_file(node);
+    return read_tetgen(node, node_text, ele, io::read_file(ele));
+  }
   throw ParseError(
       path, 0, "unknown tet mesh extension " + io::quote(ext) + " (expected .mesh, .node or .ele)");
 }
@@ -443,6 +448,22 @@ void write_medit(const std::string& path, const TetMesh& mesh) {
   write_file_atomic(path, out);
 }
 
+TetMesh io::read_medit(const std::string& path, std::string_view text) {
+  return bbw::read_medit(path, text);
+}
+
+TetMesh io::read_tetgen(const std::string& node_path, std::string_view node_text,
+                        const std::string& ele_path, std::string_view ele_text) {
+  return bbw::read_tetgen(node_path, node_text, ele_path, ele_text);
+}
+
+std::vector<std::string> domain_files(const std::string& path) {
+  const std::string ext = io::lower_extension(path);
+  if (ext == ".node") return {path, tetgen_sibling(path, ".ele")};
+  if (ext == ".ele") return {path, tetgen_sibling(path, ".node")};
+  return {path};
+}
+
 DomainFile read_domain(const std::string& path) {
   const std::string ext = io::lower_extension(path);
   DomainFile file;
@@ -457,7 +478,12 @@ DomainFile read_domain(const std::string& path) {
                      "unknown mesh extension " + io::quote(ext) +
                          " (expected .mesh, .node, .ele, .obj, .off, .ply or .stl)");
   }
-  file.tris = read_triangle_mesh(path);
+  return io::domain_from_triangles(path, read_triangle_mesh(path));
+}
+
+DomainFile io::domain_from_triangles(const std::string& path, TriMesh mesh) {
+  DomainFile file;
+  file.tris = std::move(mesh);
   if (!is_planar(file.tris.V)) {
     throw InvalidInput(path +
                        ": the surface is not planar (its z varies), so it is not a 2D domain; "

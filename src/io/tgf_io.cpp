@@ -5,6 +5,7 @@
 #include "bbw/error.hpp"
 #include "bbw/io.hpp"
 #include "io/io_util.hpp"
+#include "io/readers_text.hpp"
 
 namespace bbw {
 
@@ -27,7 +28,10 @@ bool is_separator(std::string_view line) {
 }  // namespace
 
 Handles read_tgf(const std::string& path) {
-  const std::string text = io::read_file(path);
+  return io::read_tgf(path, io::read_file(path));
+}
+
+Handles io::read_tgf(const std::string& path, std::string_view text) {
   io::LineCursor lines(text);
   std::string_view line;
   std::vector<std::string_view> tok;

@@ -6,6 +6,7 @@
 #include "bbw/io.hpp"
 #include "io/io_util.hpp"
 #include "io/mesh_readers.hpp"
+#include "io/readers_text.hpp"
 
 namespace bbw {
 
@@ -244,7 +245,11 @@ TriMesh read_triangle_mesh(const std::string& path) {
                      "unknown triangle mesh extension " + io::quote(ext) +
                          " (expected .obj, .off, .ply or .stl)");
   }
-  const std::string data = io::read_file(path);
+  return io::read_triangle_mesh(path, io::read_file(path));
+}
+
+TriMesh io::read_triangle_mesh(const std::string& path, std::string_view data) {
+  const std::string ext = io::lower_extension(path);
   if (ext == ".obj") return io::read_obj(path, data);
   if (ext == ".off") return io::read_off(path, data);
   if (ext == ".ply") return io::read_ply(path, data);

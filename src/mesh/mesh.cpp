@@ -72,6 +72,19 @@ void validate_domain(const Domain& domain, const std::string& name) {
       }
     }
   }
+  // A vertex no element uses has no equation in L or M: its weights would be undefined.
+  std::vector<char> used(static_cast<size_t>(V.rows()), 0);
+  for (Eigen::Index i = 0; i < T.size(); ++i) used[static_cast<size_t>(T.data()[i])] = 1;
+  const auto unused = std::count(used.begin(), used.end(), 0);
+  if (unused > 0) {
+    const auto first = std::find(used.begin(), used.end(), 0) - used.begin();
+    std::ostringstream s;
+    s << name << ": vertex " << first << " at (";
+    for (Eigen::Index k = 0; k < V.cols(); ++k) s << (k ? ", " : "") << V(first, k);
+    s << ") is used by no element (" << unused << " unreferenced vertices in all): its weights "
+      << "would be undefined; remove unreferenced vertices";
+    throw InvalidInput(s.str());
+  }
   // Degeneracy relative to the domain's size, so the check is scale-invariant; the sign is
   // ignored because the operators are orientation-independent.
   const double tol = 1e-14 * std::pow(bbox_diagonal(V), dim);

@@ -9,6 +9,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <memory>
 #include <thread>
 #include <unordered_set>
@@ -187,6 +188,24 @@ Eigen::MatrixXd solve_unconstrained(const Eigen::SparseMatrix<double>& A,
   return X;
 }
 
+void check_memory(double need, double limit, const std::string& what) {
+  if (limit > 0.0 && need > limit)
+    throw ResourceLimit(what + " needs about " + format_bytes(need) + " of memory, more than the " +
+                        format_bytes(limit) + " allowed (--max-memory)");
+}
+
+std::string format_bytes(double bytes) {
+  const char* units[] = {"B", "KiB", "MiB", "GiB", "TiB"};
+  int u = 0;
+  while (bytes >= 1024.0 && u < 4) {
+    bytes /= 1024.0;
+    ++u;
+  }
+  char buf[32];
+  std::snprintf(buf, sizeof buf, u == 0 ? "%.0f %s" : "%.1f %s", bytes, units[u]);
+  return buf;
+}
+
 BoxQpResult solve_box_qp(const Eigen::SparseMatrix<double>& A, const Eigen::MatrixXd& R,
                          const KktScale& kkt_scale, const BoxQpOptions& opt) {
   const int n = static_cast<int>(A.rows());
@@ -203,10 +222,32 @@ BoxQpResult solve_box_qp(const Eigen::SparseMatrix<double>& A, const Eigen::Matr
   if (n == 0) return res;
 
   auto t0 = Clock::now();
-  const std::vector<int> perm = detail::fill_reducing_ordering(A);
+  double lnz = 0.0;
+  const std::vector<int> perm = detail::fill_reducing_ordering(A, &lnz);
   std::vector<int> pos(n);
   for (int q = 0; q < n; ++q) pos[perm[q]] = q;
   res.seconds_analyse = seconds_since(t0);
+
+  // Peak memory, before anything large is allocated: the warm start holds the shared
+  // factor, the permuted matrix and its n x k work arrays (ADMM: nine of them plus the
+  // Anderson history); the exact phase holds one reduced factor and work vectors per
+  // thread. Both hold X, X0 and the active-set labels.
+  {
+    const double nk = double(n) * k, F = detail::factor_bytes_for(lnz);
+    const double both = 2.0 * nk * sizeof(double) + nk;
+    const double admm_mem =
+        std::clamp(std::floor(double(1 << 30) / (2.0 * nk * sizeof(double))), 0.0, 5.0);
+    const double warm =
+        F + 1.5 * A.nonZeros() * (sizeof(double) + sizeof(int)) +
+        (opt.admm_iterations > 0 ? (9.0 + 2.0 * admm_mem) * nk : 1.0 * nk) * sizeof(double);
+    const double exact = res.threads * (F + n * (sizeof(int) + 8.0 * sizeof(double)));
+    res.memory_estimate = both + std::max(warm, exact);
+    res.factor_nnz = lnz;
+    check_memory(res.memory_estimate, opt.max_memory,
+                 "the solve (" + std::to_string(n) + " free vertices, " + std::to_string(k) +
+                     " handles, factor with " + std::to_string(static_cast<long long>(lnz)) +
+                     " non-zeros, " + std::to_string(res.threads) + " threads)");
+  }
 
   // Warm start on all columns at once with one factorisation (BLAS threads for it).
   t0 = Clock::now();

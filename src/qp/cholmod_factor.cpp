@@ -82,7 +82,7 @@ cholmod_sparse view(const LowerCsc& A) {
 
 }  // namespace
 
-std::vector<int> fill_reducing_ordering(const Eigen::SparseMatrix<double>& A) {
+std::vector<int> fill_reducing_ordering(const Eigen::SparseMatrix<double>& A, double* factor_nnz) {
   LowerCsc low = lower_of(A);
   cholmod_common c;
   cholmod_start(&c);
@@ -99,6 +99,7 @@ std::vector<int> fill_reducing_ordering(const Eigen::SparseMatrix<double>& A) {
   }
   const int* P = static_cast<const int*>(L->Perm);
   std::copy(P, P + low.n, perm.begin());
+  if (factor_nnz) *factor_nnz = c.lnz;
   cholmod_free_factor(&L, &c);
   cholmod_finish(&c);
   return perm;

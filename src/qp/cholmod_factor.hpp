@@ -25,8 +25,17 @@ LowerCsc principal_submatrix(const Eigen::SparseMatrix<double>& A, const std::ve
                              std::vector<int>& scratch);
 
 // A fill-reducing ordering of the symmetric A (CHOLMOD's choice among AMD / METIS /
-// nested dissection): perm[k] is the k-th pivot.
-std::vector<int> fill_reducing_ordering(const Eigen::SparseMatrix<double>& A);
+// nested dissection): perm[k] is the k-th pivot. *factor_nnz, when given, receives the
+// non-zeros of the Cholesky factor in that ordering (from the symbolic analysis).
+std::vector<int> fill_reducing_ordering(const Eigen::SparseMatrix<double>& A,
+                                        double* factor_nnz = nullptr);
+
+// Bytes a numeric factor with nnz non-zeros takes (values, row indices, and a margin for
+// CHOLMOD's supernodal padding (relaxed amalgamation stores zeros) and workspace:
+// measured peaks on the hand and the armadillo are within this).
+inline double factor_bytes_for(double nnz) {
+  return 2.0 * nnz * (sizeof(double) + sizeof(int));
+}
 
 class CholmodFactor {
  public:

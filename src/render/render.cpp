@@ -309,6 +309,62 @@ Image render_scalar(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F, const Ei
   return image;
 }
 
+Image render_wireframe(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F, int size) {
+  check_inputs(V, F, Eigen::VectorXd::Zero(V.rows()), size);
+  // The same framing as render_scalar (bounding box of the referenced vertices, margin).
+  Eigen::MatrixXd P = Eigen::MatrixXd::Zero(V.rows(), 3);
+  if (V.cols() == 3)
+    P = V * view_rotation().transpose();
+  else
+    P.leftCols(2) = V;
+  Eigen::Vector2d lo = Eigen::Vector2d::Constant(std::numeric_limits<double>::infinity());
+  Eigen::Vector2d hi = -lo;
+  for (Eigen::Index f = 0; f < F.rows(); ++f)
+    for (int k = 0; k < 3; ++k) {
+      lo = lo.cwiseMin(P.row(F(f, k)).head<2>().transpose());
+      hi = hi.cwiseMax(P.row(F(f, k)).head<2>().transpose());
+    }
+  Image image = blank_image(size, size);
+  if (F.rows() == 0) return image;
+  const double margin = std::max(1.0, kMarginFraction * size);
+  const double extent = (hi - lo).maxCoeff();
+  const double scale = extent > 0 ? std::max(1.0, size - 2.0 * margin) / extent : 1.0;
+  const Eigen::Vector2d centre = 0.5 * (lo + hi);
+  auto to_pixel = [&](Eigen::Index v) {
+    return Eigen::Vector2d(0.5 * size + (P(v, 0) - centre.x()) * scale,
+                           0.5 * size - (P(v, 1) - centre.y()) * scale);
+  };
+  const std::uint8_t fill[3] = {225, 225, 225}, ink[3] = {40, 40, 40};
+  for (Eigen::Index f = 0; f < F.rows(); ++f) {
+    const Eigen::Vector2d a = to_pixel(F(f, 0)), b = to_pixel(F(f, 1)), c = to_pixel(F(f, 2));
+    const double area2 = (b.x() - a.x()) * (c.y() - a.y()) - (b.y() - a.y()) * (c.x() - a.x());
+    if (!(std::abs(area2) > 1e-12)) continue;
+    const int x0 = std::max(0, static_cast<int>(std::floor(std::min({a.x(), b.x(), c.x()}))));
+    const int x1 = std::min(size - 1, static_cast<int>(std::ceil(std::max({a.x(), b.x(), c.x()}))));
+    const int y0 = std::max(0, static_cast<int>(std::floor(std::min({a.y(), b.y(), c.y()}))));
+    const int y1 = std::min(size - 1, static_cast<int>(std::ceil(std::max({a.y(), b.y(), c.y()}))));
+    for (int y = y0; y <= y1; ++y)
+      for (int x = x0; x <= x1; ++x) {
+        const double px = x + 0.5, py = y + 0.5;
+        const double wa = ((c.x() - b.x()) * (py - b.y()) - (c.y() - b.y()) * (px - b.x())) / area2;
+        const double wb = ((a.x() - c.x()) * (py - c.y()) - (a.y() - c.y()) * (px - c.x())) / area2;
+        if (wa >= 0 && wb >= 0 && wa + wb <= 1) put_pixel(image, x, y, fill);
+      }
+  }
+  // Edges: one-pixel lines, sampled every half pixel.
+  for (Eigen::Index f = 0; f < F.rows(); ++f)
+    for (int k = 0; k < 3; ++k) {
+      const Eigen::Vector2d a = to_pixel(F(f, k)), b = to_pixel(F(f, (k + 1) % 3));
+      const int steps = std::max(1, static_cast<int>(std::ceil(2.0 * (b - a).norm())));
+      for (int i = 0; i <= steps; ++i) {
+        const Eigen::Vector2d p = a + (b - a) * (static_cast<double>(i) / steps);
+        put_pixel(image, static_cast<int>(std::floor(p.x())), static_cast<int>(std::floor(p.y())),
+                  ink);
+      }
+    }
+  return image;
+}
+
 Image contact_sheet(const std::vector<Image>& tiles, const std::vector<std::string>& labels,
                     int columns) {
   if (tiles.empty()) throw InvalidInput("contact_sheet: no tiles");

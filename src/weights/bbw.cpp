@@ -33,8 +33,10 @@ SolveStatus worst(SolveStatus a, SolveStatus b) {
         return 2;
       case SolveStatus::cancelled:
         return 3;
+      case SolveStatus::time_limit:
+        return 4;
     }
-    return 3;
+    return 4;
   };
   return rank(a) >= rank(b) ? a : b;
 }
@@ -77,14 +79,24 @@ void check_components(int nv, const Eigen::MatrixXi& T, const std::vector<char>&
   }
 }
 
-// Runs `work` on a worker thread while this thread reports progress every 50 ms.
+// Runs `work` on a worker thread while this thread reports progress every 50 ms and
+// watches the deadline (time_limit seconds after t_start; 0: none), setting `cancel` and
+// `timed_out` when it passes.
 template <class Work>
-void with_progress(const ProgressFn& progress, std::atomic<int>& done, int total,
-                   std::atomic<bool>& cancel, const char* stage, Work&& work) {
-  if (!progress) {
+void with_progress(const ProgressFn& progress, double time_limit, Clock::time_point t_start,
+                   std::atomic<int>& done, int total, std::atomic<bool>& cancel, bool& timed_out,
+                   const char* stage, Work&& work) {
+  if (!progress && time_limit <= 0.0) {
     work();
     return;
   }
+  auto report = [&](double f) {
+    if (progress && !progress(f, stage)) cancel = true;
+    if (time_limit > 0.0 && seconds_since(t_start) > time_limit && !cancel) {
+      timed_out = true;
+      cancel = true;
+    }
+  };
   std::exception_ptr error;
   std::atomic<bool> finished{false};
   std::thread t([&] {
@@ -96,12 +108,12 @@ void with_progress(const ProgressFn& progress, std::atomic<int>& done, int total
     finished = true;
   });
   while (!finished) {
-    if (!progress(total > 0 ? static_cast<double>(done) / total : 0.0, stage)) cancel = true;
+    report(total > 0 ? static_cast<double>(done) / total : 0.0);
     std::this_thread::sleep_for(std::chrono::milliseconds(50));
   }
   t.join();
   if (error) std::rethrow_exception(error);
-  if (!progress(1.0, stage)) cancel = true;
+  if (progress && !progress(1.0, stage)) cancel = true;
 }
 
 }  // namespace
@@ -135,6 +147,8 @@ const char* to_string(SolveStatus s) {
       return "numerical_failure";
     case SolveStatus::cancelled:
       return "cancelled";
+    case SolveStatus::time_limit:
+      return "time limit";
   }
   return "?";
 }
@@ -148,6 +162,10 @@ bool BbwOptions::is_valid(std::string* why) const {
   if (max_iter < 1) return fail("max_iter must be at least 1");
   if (threads < 0) return fail("threads must be >= 0 (0: all hardware threads)");
   if (admm_iterations < 0) return fail("admm_iterations must be >= 0");
+  if (!(max_memory >= 0.0) || !std::isfinite(max_memory))
+    return fail("max_memory must be >= 0 bytes (0: no limit)");
+  if (!(time_limit >= 0.0) || !std::isfinite(time_limit))
+    return fail("time_limit must be >= 0 seconds (0: none)");
   if (!(admm_rho_scale > 0.0) || !std::isfinite(admm_rho_scale))
     return fail("admm_rho_scale must be a positive number");
   return true;
@@ -268,21 +286,34 @@ BbwResult bbw(const Eigen::MatrixXd& V, const Eigen::MatrixXi& T, const Eigen::V
   auto t0 = Clock::now();
 
   std::atomic<bool> cancel{false};
+  bool timed_out = false;
   std::atomic<int> done{0};
+  // The solver may allocate what the limit leaves beside Q, its blocks, R and W.
+  double solver_memory = 0.0;
+  if (opt.max_memory > 0.0) {
+    const double nnz = Q.nonZeros() + blocks.Qff.nonZeros() + blocks.Qfb.nonZeros() +
+                       blocks.Qbf.nonZeros() + blocks.Qbb.nonZeros();
+    const double held = nnz * (sizeof(double) + sizeof(int)) + 2.0 * nv * k * sizeof(double);
+    check_memory(held, opt.max_memory, "holding the operators and weights");
+    solver_memory = opt.max_memory - held;
+  }
   res.W.resize(nv, k);
   for (Eigen::Index q = 0; q < b.size(); ++q) res.W.row(b[q]) = bc.row(q);
 
   if (opt.normalize == Normalize::constraint) {
     detail::CoupledResult cr;
-    with_progress(opt.progress, done, 1, cancel, "coupled QP", [&] {
-      cr = detail::solve_coupled(Q, blocks, free_ids, fixed_ids, bc, opt, cancel);
-    });
+    with_progress(
+        opt.progress, opt.time_limit, t_start, done, 1, cancel, timed_out, "coupled QP", [&] {
+          cr =
+              detail::solve_coupled(Q, blocks, free_ids, fixed_ids, bc, opt, solver_memory, cancel);
+        });
     for (size_t q = 0; q < free_ids.size(); ++q) res.W.row(free_ids[q]) = cr.X.row(q);
     res.handles = {cr.report};
     res.status = cr.report.status;
     res.kkt = cr.report.kkt;
     res.threads = cr.threads;
     res.timings.analyse = cr.seconds_analyse;
+    res.memory_estimate = cr.memory_estimate;
   } else {
     BoxQpOptions qo;
     qo.tol = opt.tol;
@@ -292,10 +323,11 @@ BbwResult bbw(const Eigen::MatrixXd& V, const Eigen::MatrixXi& T, const Eigen::V
     qo.admm_rho_scale = opt.admm_rho_scale;
     qo.cancel = &cancel;
     qo.columns_done = &done;
+    qo.max_memory = solver_memory;
     KktScale scale{blocks.Qbf, blocks.Qbb * bc};
     const Eigen::MatrixXd R = -(blocks.Qfb * bc);
     BoxQpResult qr;
-    with_progress(opt.progress, done, k, cancel, "weights",
+    with_progress(opt.progress, opt.time_limit, t_start, done, k, cancel, timed_out, "weights",
                   [&] { qr = solve_box_qp(blocks.Qff, R, scale, qo); });
     for (size_t q = 0; q < free_ids.size(); ++q) res.W.row(free_ids[q]) = qr.X.row(q);
     res.handles = qr.columns;
@@ -303,6 +335,7 @@ BbwResult bbw(const Eigen::MatrixXd& V, const Eigen::MatrixXi& T, const Eigen::V
     res.timings.analyse = qr.seconds_analyse;
     res.timings.warm_start = qr.seconds_warm;
     res.admm_iterations = qr.admm_iterations;
+    res.memory_estimate = qr.memory_estimate;
     res.timings.active_set = qr.seconds_active_set;
     // Certify on the assembled weights with the definition's formula (independent of the
     // solver's internal bookkeeping).
@@ -327,7 +360,8 @@ BbwResult bbw(const Eigen::MatrixXd& V, const Eigen::MatrixXi& T, const Eigen::V
     }
   }
   res.timings.solve = seconds_since(t0) - res.timings.analyse;
-  if (cancel) res.status = worst(res.status, SolveStatus::cancelled);
+  if (cancel)
+    res.status = worst(res.status, timed_out ? SolveStatus::time_limit : SolveStatus::cancelled);
   for (int v = 0; v < nv; ++v)
     res.partition_error = std::max(res.partition_error, std::abs(res.W.row(v).sum() - 1.0));
   res.timings.total = seconds_since(t_start);

@@ -248,6 +248,17 @@ class Matcher {
     return best;
   }
 
+  // Calls fn(u) for every other domain vertex u at exactly the position of vertex v.
+  template <class Fn>
+  void at_position(int v, Fn fn) const {
+    const Point p = V_.row(v).transpose();
+    std::array<int, 3> lo, hi;
+    grid_.cell_range(p, p, 0.0, lo, hi);
+    grid_.for_each(lo, hi, [&](int u) {
+      if (u != v && V_.row(u) == V_.row(v)) fn(u);
+    });
+  }
+
   // Brute force, for error messages only: the nearest domain vertex and its distance.
   std::pair<int, double> nearest_anywhere(const Point& p) const {
     int best = -1;
@@ -344,6 +355,61 @@ void check_index(int index, Eigen::Index count, const std::string& what) {
   }
 }
 
+// Every connected component of the domain (vertices joined by elements) must hold a
+// constrained vertex, or Q is singular on it and its weights are undefined. Checked here,
+// before any solve, naming the component by a vertex, its size and its bounding box.
+//   used  #V flags of the vertices some element uses;  b  constrained vertices (sorted)
+void check_components(const Eigen::MatrixXd& V, const Eigen::MatrixXi& T,
+                      const std::vector<char>& used, const std::vector<int>& b) {
+  const int nv = static_cast<int>(V.rows());
+  std::vector<int> parent(static_cast<size_t>(nv));
+  for (int v = 0; v < nv; ++v) parent[static_cast<size_t>(v)] = v;
+  auto find = [&](int a) {
+    while (parent[static_cast<size_t>(a)] != a) {
+      parent[static_cast<size_t>(a)] = parent[static_cast<size_t>(parent[static_cast<size_t>(a)])];
+      a = parent[static_cast<size_t>(a)];
+    }
+    return a;
+  };
+  for (Eigen::Index t = 0; t < T.rows(); ++t) {
+    for (Eigen::Index c = 1; c < T.cols(); ++c) {
+      const int x = find(T(t, 0)), y = find(T(t, c));
+      if (x != y) parent[static_cast<size_t>(std::max(x, y))] = std::min(x, y);
+    }
+  }
+  std::vector<char> touched(static_cast<size_t>(nv), 0);
+  for (int v : b) touched[static_cast<size_t>(find(v))] = 1;
+  // Components numbered by their smallest vertex, in vertex order.
+  int components = 0, first_bad = -1, bad_number = 0, bad_count = 0;
+  for (int v = 0; v < nv; ++v) {
+    if (!used[static_cast<size_t>(v)] || find(v) != v) continue;
+    ++components;
+    if (!touched[static_cast<size_t>(v)]) {
+      ++bad_count;
+      if (first_bad < 0) {
+        first_bad = v;
+        bad_number = components;
+      }
+    }
+  }
+  if (first_bad < 0) return;
+  int size = 0;
+  Eigen::RowVectorXd lo = V.row(first_bad), hi = V.row(first_bad);
+  for (int v = 0; v < nv; ++v) {
+    if (!used[static_cast<size_t>(v)] || find(v) != first_bad) continue;
+    ++size;
+    lo = lo.cwiseMin(V.row(v));
+    hi = hi.cwiseMax(V.row(v));
+  }
+  throw InvalidInput("connected component " + std::to_string(bad_number) + " of " +
+                     std::to_string(components) + " of the domain (" + std::to_string(size) +
+                     " vertices from vertex " + std::to_string(first_bad) + ", bounding box " +
+                     format_point(lo.transpose()) + " to " + format_point(hi.transpose()) +
+                     ") touches no handle" +
+                     (bad_count > 1 ? " (nor do " + std::to_string(bad_count - 1) + " more)" : "") +
+                     ": its weights would be undefined; put a handle on it or remove it");
+}
+
 }  // namespace
 
 BoundaryConditions boundary_conditions(const Eigen::MatrixXd& V, const Eigen::MatrixXi& T,
@@ -430,6 +496,9 @@ BoundaryConditions boundary_conditions(const Eigen::MatrixXd& V, const Eigen::Ma
                          ", is " + format_number(dist) + " away (" + tol_text + ")");
     }
     claim(v).add(j, 1.0);
+    // Duplicate vertices at the same position (a seam) take the same value, so the weights
+    // agree on both sides of it.
+    match.at_position(v, [&](int u) { claim(u).add(j, 1.0); });
   }
 
   for (Eigen::Index i = 0; i < H.BE.rows(); ++i) {
@@ -548,6 +617,8 @@ BoundaryConditions boundary_conditions(const Eigen::MatrixXd& V, const Eigen::Ma
     rows.push_back(std::move(row));
     i = end;
   }
+
+  check_components(V, T, used, b);
 
   BoundaryConditions out;
   out.b = Eigen::Map<const Eigen::VectorXi>(b.data(), static_cast<Eigen::Index>(b.size()));

@@ -60,7 +60,7 @@ std::uint64_t hash_all(const std::vector<std::vector<char>>& labels) {
 
 CoupledResult solve_coupled(const Eigen::SparseMatrix<double>& Q, const Blocks& blocks,
                             const std::vector<int>& free_ids, const std::vector<int>& fixed_ids,
-                            const Eigen::MatrixXd& bc, const BbwOptions& opt,
+                            const Eigen::MatrixXd& bc, const BbwOptions& opt, double max_memory,
                             std::atomic<bool>& cancel) {
   const auto t0 = Clock::now();
   const Eigen::SparseMatrix<double>& A = blocks.Qff;
@@ -78,15 +78,28 @@ CoupledResult solve_coupled(const Eigen::SparseMatrix<double>& Q, const Blocks& 
   };
   const Eigen::MatrixXd R = -(blocks.Qfb * bc);
 
+  // One reduced factor, its scratch and work vectors per handle are held at once, with a
+  // few n x m arrays; checked before anything is factorised.
+  double lnz = 0.0;
+  const std::vector<int> perm = fill_reducing_ordering(A, &lnz);
+  res.memory_estimate = m * (factor_bytes_for(lnz) + n * (sizeof(int) + 4.0 * sizeof(double))) +
+                        8.0 * double(n) * m * sizeof(double);
+  check_memory(res.memory_estimate, max_memory,
+               "the coupled solve (" + std::to_string(n) + " free vertices, " + std::to_string(m) +
+                   " handles, " + std::to_string(m) + " factors with up to " +
+                   std::to_string(static_cast<long long>(lnz)) + " non-zeros each)");
+
   // Start: the independent solutions, normalised (the paper's weights, close to these).
   BoxQpOptions qo;
   qo.tol = opt.tol;
   qo.max_iter = opt.max_iter;
   qo.threads = opt.threads;
   qo.cancel = &cancel;
+  qo.max_memory = max_memory;
   const BoxQpResult start = solve_box_qp(A, R, KktScale{blocks.Qbf, blocks.Qbb * bc}, qo);
   res.threads = start.threads;
   res.seconds_analyse = start.seconds_analyse;
+  res.memory_estimate = std::max(res.memory_estimate, start.memory_estimate);
   Eigen::MatrixXd X = start.X;
   for (int i = 0; i < n; ++i) {
     const double s = X.row(i).sum();
@@ -96,7 +109,6 @@ CoupledResult solve_coupled(const Eigen::SparseMatrix<double>& Q, const Blocks& 
   for (int j = 0; j < m; ++j)
     for (int i = 0; i < n; ++i) active[j][i] = X(i, j) <= 0.0;
 
-  const std::vector<int> perm = fill_reducing_ordering(A);
   std::vector<int> pos(n);
   for (int q = 0; q < n; ++q) pos[perm[q]] = q;
   const int threads = res.threads;

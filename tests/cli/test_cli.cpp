@@ -157,3 +157,62 @@ TEST_F(Cli, DemoWritesWeightsAndPicture) {
 }
 
 }  // namespace
+
+TEST_F(Cli, MaxMemoryExitsFourWithTheEstimate) {
+  const CliRun r = run_bbw(
+      "weights " + p("bar.obj") + " " + p("bar.tgf") + " -o " + p("W.dmat") + " --max-memory 64K",
+      dir_);
+  EXPECT_EQ(r.code, 4) << r.err;
+  EXPECT_NE(r.err.find("allowed (--max-memory)"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(p("W.dmat")));
+  const CliRun bad = run_bbw(
+      "weights " + p("bar.obj") + " " + p("bar.tgf") + " -o " + p("W.dmat") + " --max-memory lots",
+      dir_);
+  EXPECT_NE(bad.code, 0);
+  EXPECT_NE(bad.err.find("not a memory size"), std::string::npos) << bad.err;
+  const CliRun ok = run_bbw("weights " + p("bar.obj") + " " + p("bar.tgf") + " -o " + p("W.dmat") +
+                                " --max-memory 4G --report " + p("r.json"),
+                            dir_);
+  ASSERT_EQ(ok.code, 0) << ok.err;
+  std::ifstream rf(p("r.json"));
+  const nlohmann::json rep = nlohmann::json::parse(rf);
+  EXPECT_GT(rep["memory_estimate_bytes"].get<double>(), 0.0);
+}
+
+TEST_F(Cli, TimeLimitExitsThreeWithoutWeights) {
+  const CliRun r = run_bbw(
+      "weights " + p("bar.obj") + " " + p("bar.tgf") + " -o " + p("W.dmat") + " --time-limit 1e-9",
+      dir_);
+  EXPECT_EQ(r.code, 3) << r.err;
+  EXPECT_NE(r.err.find("time limit"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(p("W.dmat")));
+}
+
+// Ctrl-C during a long solve: exit 130, nothing written. The solve is made long by a fine
+// 3D example and a single thread; SIGINT arrives once it has started.
+TEST_F(Cli, InterruptStopsCleanlyAndWritesNothing) {
+  const std::string cmd =
+      std::string(BBW_CLI) + " weights " + p("big.mesh") + " " + p("bar.tgf") + " -o " +
+      p("W.dmat") + " --threads 1 --max-iter 100000 --admm 100000" + " --tol 1e-300 2> " +
+      p("err.txt") + " & pid=$!; sleep 3; kill -INT $pid;" + " wait $pid; echo $? > " + p("rc.txt");
+  const bbw::Example ex = bbw::make_example("bar3d", 2);
+  bbw::write_medit(p("big.mesh"), bbw::TetMesh{ex.V, ex.T, {}});
+  std::ofstream tgf(p("bar.tgf"));
+  for (Eigen::Index j = 0; j < ex.H.C.rows(); ++j)
+    tgf << j + 1 << " " << ex.H.C(j, 0) << " " << ex.H.C(j, 1) << " " << ex.H.C(j, 2) << "\n";
+  tgf << "#\n";
+  for (Eigen::Index e = 0; e < ex.H.BE.rows(); ++e)
+    tgf << ex.H.BE(e, 0) + 1 << " " << ex.H.BE(e, 1) + 1 << "\n";
+  tgf << "#\n";
+  tgf.close();
+  ASSERT_EQ(std::system(("bash -c '" + cmd + "'").c_str()), 0);
+  std::ifstream rc(p("rc.txt"));
+  int code = -1;
+  rc >> code;
+  std::ifstream ef(p("err.txt"));
+  std::stringstream err;
+  err << ef.rdbuf();
+  EXPECT_EQ(code, 130) << err.str();
+  EXPECT_NE(err.str().find("interrupted"), std::string::npos) << err.str();
+  EXPECT_FALSE(fs::exists(p("W.dmat")));
+}

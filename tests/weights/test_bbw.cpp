@@ -261,3 +261,49 @@ TEST(HeavyBbw, ArmadilloIsCertified) {
 }
 
 }  // namespace
+
+// Resources: the memory estimate refuses before factorising; the time limit and the
+// progress callback stop the solve with a status, never a half answer reported as done.
+TEST(BbwResources, MaxMemoryRefusesWithTheEstimate) {
+  const bbw::Example ex = bbw::make_example("bar");
+  const bbw::BoundaryConditions bc = bbw::boundary_conditions(ex.V, ex.T, ex.H);
+  for (Normalize n : {Normalize::none, Normalize::constraint}) {
+    bbw::BbwOptions opt;
+    opt.normalize = n;
+    const bbw::BbwResult free_run = bbw::bbw(ex.V, ex.T, bc.b, bc.bc, opt);
+    ASSERT_TRUE(free_run.ok());
+    ASSERT_GT(free_run.memory_estimate, 0.0);
+    // Enough room: the same result.
+    opt.max_memory = 100.0 * free_run.memory_estimate + 1e7;
+    const bbw::BbwResult roomy = bbw::bbw(ex.V, ex.T, bc.b, bc.bc, opt);
+    EXPECT_TRUE(roomy.ok());
+    EXPECT_EQ(roomy.W, free_run.W);
+    // Too little: refused before factorising, with the figure.
+    opt.max_memory = 2.0e5;
+    try {
+      (void)bbw::bbw(ex.V, ex.T, bc.b, bc.bc, opt);
+      ADD_FAILURE() << "expected ResourceLimit";
+    } catch (const bbw::ResourceLimit& e) {
+      const std::string m = e.what();
+      EXPECT_NE(m.find("needs about"), std::string::npos) << m;
+      EXPECT_NE(m.find("allowed"), std::string::npos) << m;
+    }
+  }
+}
+
+TEST(BbwResources, TimeLimitAndCancelStopWithAStatus) {
+  const bbw::Example ex = bbw::make_example("gingerbread");
+  const bbw::BoundaryConditions bc = bbw::boundary_conditions(ex.V, ex.T, ex.H);
+  bbw::BbwOptions opt;
+  opt.time_limit = 1e-9;
+  const bbw::BbwResult timed = bbw::bbw(ex.V, ex.T, bc.b, bc.bc, opt);
+  EXPECT_EQ(timed.status, bbw::SolveStatus::time_limit);
+  EXPECT_FALSE(timed.ok());
+  bbw::BbwOptions cancel;
+  cancel.progress = [](double, const char*) { return false; };
+  const bbw::BbwResult stopped = bbw::bbw(ex.V, ex.T, bc.b, bc.bc, cancel);
+  EXPECT_EQ(stopped.status, bbw::SolveStatus::cancelled);
+  bbw::BbwOptions bad;
+  bad.time_limit = -1.0;
+  EXPECT_THROW((void)bbw::bbw(ex.V, ex.T, bc.b, bc.bc, bad), bbw::InvalidInput);
+}

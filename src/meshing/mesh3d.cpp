@@ -1,0 +1,535 @@
+// 3D domain meshing: a closed surface through TetGen with the handles' samples inserted,
+// and the robust winding-number path for everything else (Jacobson et al. 2013).
+#include <Eigen/Dense>
+#include <Eigen/Geometry>
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <map>
+#include <memory>
+#include <numeric>
+#include <sstream>
+#include <unordered_map>
+
+#include "bbw/error.hpp"
+#include "bbw/meshing.hpp"
+#include "copyleft/tetgen/tetgen.hpp"
+#include "meshing/winding_number_tree.hpp"
+
+namespace bbw {
+
+namespace {
+
+using Vec3 = Eigen::Vector3d;
+
+// Far-field factor of the winding numbers (classification at 1/2 stays exact).
+constexpr double kBeta = 2.0;
+
+std::string fmt(double x) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.4g", x);
+  return buf;
+}
+std::string fmt_point(const Vec3& p) {
+  return "(" + fmt(p(0)) + ", " + fmt(p(1)) + ", " + fmt(p(2)) + ")";
+}
+
+void progress(const MeshingOptions& opt, double f, const char* stage) {
+  if (opt.progress && !opt.progress(f, stage)) throw Cancelled("mesh_surface_3d: cancelled");
+}
+
+// Edge statistics of a triangle surface: what decides between TetGen and the robust path.
+struct SurfaceCheck {
+  long boundary_edges = 0;     // used by one face
+  long nonmanifold_edges = 0;  // used by more than two faces
+  long misoriented_edges = 0;  // two faces using it in the same direction
+  long degenerate_faces = 0;   // repeated corner or zero area
+  double signed_volume = 0.0;
+  double median_edge = 0.0;
+  bool clean() const {
+    return boundary_edges == 0 && nonmanifold_edges == 0 && misoriented_edges == 0 &&
+           degenerate_faces == 0;
+  }
+  std::string describe() const {
+    std::ostringstream s;
+    bool first = true;
+    auto item = [&](long n, const char* what) {
+      if (n == 0) return;
+      s << (first ? "" : ", ") << n << " " << what;
+      first = false;
+    };
+    item(boundary_edges, "boundary edges");
+    item(nonmanifold_edges, "non-manifold edges");
+    item(misoriented_edges, "inconsistently oriented edges");
+    item(degenerate_faces, "degenerate faces");
+    return s.str();
+  }
+};
+
+SurfaceCheck check_surface(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F) {
+  SurfaceCheck c;
+  struct Half {
+    int a, b;  // sorted
+    int dir;   // +1: a -> b
+  };
+  std::vector<Half> h;
+  h.reserve(static_cast<size_t>(3 * F.rows()));
+  std::vector<double> lengths;
+  lengths.reserve(h.capacity());
+  const double diag = (V.colwise().maxCoeff() - V.colwise().minCoeff()).norm();
+  for (Eigen::Index f = 0; f < F.rows(); ++f) {
+    const Vec3 p0 = V.row(F(f, 0)), p1 = V.row(F(f, 1)), p2 = V.row(F(f, 2));
+    const double area2 = (p1 - p0).cross(p2 - p0).norm();
+    if (F(f, 0) == F(f, 1) || F(f, 1) == F(f, 2) || F(f, 2) == F(f, 0) ||
+        !(area2 > 1e-14 * diag * diag)) {
+      ++c.degenerate_faces;
+      continue;
+    }
+    c.signed_volume += p0.dot(p1.cross(p2)) / 6.0;
+    for (int k = 0; k < 3; ++k) {
+      const int a = F(f, k), b = F(f, (k + 1) % 3);
+      h.push_back(a < b ? Half{a, b, 1} : Half{b, a, -1});
+      lengths.push_back((V.row(a) - V.row(b)).norm());
+    }
+  }
+  std::sort(h.begin(), h.end(),
+            [](const Half& x, const Half& y) { return x.a != y.a ? x.a < y.a : x.b < y.b; });
+  for (size_t i = 0; i < h.size();) {
+    size_t j = i;
+    int sum = 0;
+    while (j < h.size() && h[j].a == h[i].a && h[j].b == h[i].b) sum += h[j++].dir;
+    const size_t n = j - i;
+    if (n == 1)
+      ++c.boundary_edges;
+    else if (n > 2)
+      ++c.nonmanifold_edges;
+    else if (sum != 0)
+      ++c.misoriented_edges;
+    i = j;
+  }
+  if (!lengths.empty()) {
+    auto mid = lengths.begin() + static_cast<long>(lengths.size() / 2);
+    std::nth_element(lengths.begin(), mid, lengths.end());
+    c.median_edge = *mid;
+  }
+  return c;
+}
+
+// A point the domain must contain as a vertex, and who asked for it.
+struct Sample {
+  Vec3 p;
+  int weight;  // the handle's weight index (or -1 for a cage-only vertex)
+  std::string who;
+};
+
+struct Vec3Hash {
+  size_t operator()(const Vec3& p) const {
+    size_t h = 0;
+    for (int c = 0; c < 3; ++c) h = h * 1000003u ^ std::hash<double>()(p(c) + 0.0);
+    return h;
+  }
+};
+struct Vec3Eq {
+  bool operator()(const Vec3& a, const Vec3& b) const { return a == b; }
+};
+
+// Samples of every handle: point handles and cage vertices as they are; bones and cage
+// edges at spacing at most h, ends included.
+std::vector<Sample> handle_samples(const Handles& H, double h) {
+  std::vector<Sample> s;
+  std::vector<int> weight_of_vertex(static_cast<size_t>(H.C.rows()), -1);
+  for (Eigen::Index j = 0; j < H.P.size(); ++j) {
+    weight_of_vertex[static_cast<size_t>(H.P(j))] = static_cast<int>(j);
+    s.push_back(
+        {H.C.row(H.P(j)).transpose(), static_cast<int>(j), H.describe(static_cast<int>(j))});
+  }
+  auto segment = [&](int a, int b, int weight, const std::string& who) {
+    const Vec3 pa = H.C.row(a).transpose(), pb = H.C.row(b).transpose();
+    const int n = std::max(1, static_cast<int>(std::ceil((pb - pa).norm() / h)));
+    for (int k = 0; k <= n; ++k) {
+      const double t = static_cast<double>(k) / n;
+      const Vec3 p = k == n ? pb : Vec3(pa + t * (pb - pa));
+      s.push_back({p, weight, who});
+    }
+  };
+  for (Eigen::Index b = 0; b < H.BE.rows(); ++b) {
+    const int j = static_cast<int>(H.P.size() + b);
+    segment(H.BE(b, 0), H.BE(b, 1), j, H.describe(j));
+  }
+  for (Eigen::Index e = 0; e < H.CE.rows(); ++e)
+    segment(H.CE(e, 0), H.CE(e, 1), weight_of_vertex[static_cast<size_t>(H.CE(e, 0))],
+            "cage edge " + std::to_string(e));
+  return s;
+}
+
+// Removes unreferenced vertices, orients every tet positively (det[b-a, c-a, d-a] > 0) and
+// drops tets of zero volume.
+Domain compact(const Eigen::MatrixXd& V, const Eigen::MatrixXi& T, const std::vector<int>& keep) {
+  std::vector<int> map(static_cast<size_t>(V.rows()), -1);
+  int nv = 0;
+  std::vector<int> kept;
+  for (int t : keep) {
+    const Vec3 a = V.row(T(t, 0)), b = V.row(T(t, 1)), c = V.row(T(t, 2)), d = V.row(T(t, 3));
+    if ((b - a).dot((c - a).cross(d - a)) == 0.0) continue;
+    kept.push_back(t);
+    for (int k = 0; k < 4; ++k)
+      if (map[static_cast<size_t>(T(t, k))] < 0) map[static_cast<size_t>(T(t, k))] = nv++;
+  }
+  Domain D;
+  D.V.resize(nv, 3);
+  for (Eigen::Index v = 0; v < V.rows(); ++v)
+    if (map[static_cast<size_t>(v)] >= 0) D.V.row(map[static_cast<size_t>(v)]) = V.row(v);
+  D.T.resize(static_cast<Eigen::Index>(kept.size()), 4);
+  for (size_t i = 0; i < kept.size(); ++i) {
+    const int t = kept[i];
+    for (int k = 0; k < 4; ++k)
+      D.T(static_cast<Eigen::Index>(i), k) = map[static_cast<size_t>(T(t, k))];
+    const Vec3 a = D.V.row(D.T(static_cast<Eigen::Index>(i), 0)),
+               b = D.V.row(D.T(static_cast<Eigen::Index>(i), 1)),
+               c = D.V.row(D.T(static_cast<Eigen::Index>(i), 2)),
+               d = D.V.row(D.T(static_cast<Eigen::Index>(i), 3));
+    if ((b - a).dot((c - a).cross(d - a)) < 0.0)
+      std::swap(D.T(static_cast<Eigen::Index>(i), 2), D.T(static_cast<Eigen::Index>(i), 3));
+  }
+  return D;
+}
+
+int find_root(std::vector<int>& parent, int x) {
+  while (parent[static_cast<size_t>(x)] != x) {
+    parent[static_cast<size_t>(x)] = parent[static_cast<size_t>(parent[static_cast<size_t>(x)])];
+    x = parent[static_cast<size_t>(x)];
+  }
+  return x;
+}
+
+// Every sample must be a domain vertex, and every connected component of the domain must
+// hold one; throws InvalidInput naming the handle or the component.
+void check_domain(const Domain& D, const std::vector<Sample>& samples, const std::string& method) {
+  std::unordered_map<Vec3, int, Vec3Hash, Vec3Eq> at;
+  at.reserve(static_cast<size_t>(D.V.rows()));
+  for (Eigen::Index v = 0; v < D.V.rows(); ++v)
+    at.emplace(D.V.row(v).transpose(), static_cast<int>(v));
+  std::vector<int> parent(static_cast<size_t>(D.V.rows()));
+  std::iota(parent.begin(), parent.end(), 0);
+  for (Eigen::Index t = 0; t < D.T.rows(); ++t)
+    for (int k = 1; k < 4; ++k) {
+      const int a = find_root(parent, D.T(t, 0)), b = find_root(parent, D.T(t, k));
+      if (a != b) parent[static_cast<size_t>(std::max(a, b))] = std::min(a, b);
+    }
+  std::vector<char> touched(static_cast<size_t>(D.V.rows()), 0);
+  for (const Sample& s : samples) {
+    const auto it = at.find(s.p);
+    if (it == at.end())
+      throw InvalidInput("mesh_surface_3d: " + s.who + " at " + fmt_point(s.p) +
+                         " is not inside the meshed domain (" + method +
+                         "): it lies outside the shape or too close to its surface");
+    touched[static_cast<size_t>(find_root(parent, it->second))] = 1;
+  }
+  // Components in order of their smallest vertex.
+  std::map<int, std::pair<long, Eigen::Vector3d>> untouched;  // root -> (#tets, sum of centroids)
+  for (Eigen::Index t = 0; t < D.T.rows(); ++t) {
+    const int r = find_root(parent, D.T(t, 0));
+    if (touched[static_cast<size_t>(r)]) continue;
+    auto& e = untouched.try_emplace(r, 0L, Vec3::Zero()).first->second;
+    ++e.first;
+    for (int k = 0; k < 4; ++k) e.second += D.V.row(D.T(t, k)).transpose() / 4.0;
+  }
+  if (!untouched.empty()) {
+    std::vector<int> roots;
+    for (Eigen::Index v = 0; v < D.V.rows(); ++v)
+      if (find_root(parent, static_cast<int>(v)) == v) roots.push_back(static_cast<int>(v));
+    const auto& [root, info] = *untouched.begin();
+    const long index = std::find(roots.begin(), roots.end(), root) - roots.begin();
+    throw InvalidInput("mesh_surface_3d: component " + std::to_string(index + 1) + " of " +
+                       std::to_string(roots.size()) + " of the shape (" +
+                       std::to_string(info.first) + " tets around " +
+                       fmt_point(info.second / static_cast<double>(info.first)) +
+                       ") touches no handle, so its weights would be undefined" +
+                       (untouched.size() > 1
+                            ? " (" + std::to_string(untouched.size() - 1) + " more such components)"
+                            : std::string()) +
+                       "; add a handle inside it or remove it from the surface");
+  }
+}
+
+std::string switch_number(double x) {
+  char buf[40];
+  std::snprintf(buf, sizeof buf, "%.10g", x);
+  return buf;
+}
+
+}  // namespace
+
+MeshedDomain mesh_surface_3d(const Eigen::MatrixXd& V_in, const Eigen::MatrixXi& F_in,
+                             const Handles& H, const MeshingOptions& opt) {
+  const auto t0 = std::chrono::steady_clock::now();
+  if (V_in.cols() != 3 || V_in.rows() < 4 || F_in.cols() != 3 || F_in.rows() < 4)
+    throw InvalidInput(
+        "mesh_surface_3d: need a triangle surface (V #V by 3, F #F by 3) with at "
+        "least 4 vertices and faces, got V " +
+        std::to_string(V_in.rows()) + " by " + std::to_string(V_in.cols()) + ", F " +
+        std::to_string(F_in.rows()) + " by " + std::to_string(F_in.cols()));
+  if (!V_in.allFinite()) throw InvalidInput("mesh_surface_3d: the surface has non-finite vertices");
+  for (Eigen::Index f = 0; f < F_in.rows(); ++f)
+    for (int k = 0; k < 3; ++k)
+      if (F_in(f, k) < 0 || F_in(f, k) >= V_in.rows())
+        throw InvalidInput("mesh_surface_3d: face " + std::to_string(f) + " has vertex index " +
+                           std::to_string(F_in(f, k)) + " out of range");
+  if (H.dim() != 3)
+    throw InvalidInput("mesh_surface_3d: handles must be 3D, are " + std::to_string(H.dim()) + "D");
+  validate_handles(H, "mesh_surface_3d");
+  if (H.num_weights() == 0) throw InvalidInput("mesh_surface_3d: no handles");
+  if (!(opt.radius_edge >= 1.0) || !(opt.max_volume >= 0.0) || opt.target_elements < 0)
+    throw InvalidInput(
+        "mesh_surface_3d: need radius_edge >= 1, max_volume >= 0, target_elements >= 0");
+  progress(opt, 0.0, "meshing");
+
+  MeshedDomain out;
+  MeshingReport& rep = out.report;
+  SurfaceCheck sc = check_surface(V_in, F_in);
+  Eigen::MatrixXi F = F_in;
+  if (sc.signed_volume < 0.0) {
+    F.col(1).swap(F.col(2));
+    sc.signed_volume = -sc.signed_volume;
+    rep.notes.push_back("the surface is oriented inward; its faces were flipped");
+  }
+  const Vec3 lo = V_in.colwise().minCoeff().transpose(), hi = V_in.colwise().maxCoeff().transpose();
+  const double diag = (hi - lo).norm();
+  if (!(diag > 0.0)) throw InvalidInput("mesh_surface_3d: the surface has zero extent");
+
+  // The shape the handles must lie in: the surface, or a closed cage that encloses it.
+  const detail::WindingNumberTree surface_wn(V_in, F, kBeta);
+  Eigen::MatrixXi CF = H.CF;
+  bool cage_domain = false;
+  Eigen::MatrixXd Vcage;
+  if (CF.rows() >= 4) {
+    Vcage = H.C;
+    const SurfaceCheck cc = check_surface(Vcage, CF);
+    if (cc.signed_volume < 0.0) CF.col(1).swap(CF.col(2));
+    if (cc.boundary_edges == 0 && cc.nonmanifold_edges == 0) {
+      const detail::WindingNumberTree cage_wn(Vcage, CF, kBeta);
+      cage_domain = cage_wn.evaluate(V_in).minCoeff() > 0.5;
+    }
+  }
+  std::unique_ptr<detail::WindingNumberTree> cage_tree;
+  if (cage_domain) {
+    cage_tree = std::make_unique<detail::WindingNumberTree>(Vcage, CF, kBeta);
+    rep.notes.push_back("the closed cage encloses the surface: the domain is the cage's interior");
+  }
+  const detail::WindingNumberTree& shape_wn = cage_domain ? *cage_tree : surface_wn;
+  const Eigen::MatrixXd& shape_V = cage_domain ? Vcage : V_in;
+
+  // Volume of the shape: exact for a clean closed surface, else by the winding number on a
+  // grid over the bounding box.
+  double volume = sc.signed_volume;
+  if (!sc.clean() || cage_domain) {
+    const Vec3 slo = shape_V.colwise().minCoeff().transpose(),
+               shi = shape_V.colwise().maxCoeff().transpose();
+    constexpr int n = 24;
+    Eigen::MatrixXd G(n * n * n, 3);
+    for (int i = 0; i < n; ++i)
+      for (int j = 0; j < n; ++j)
+        for (int k = 0; k < n; ++k)
+          G.row((i * n + j) * n + k) =
+              slo + (shi - slo).cwiseProduct(Vec3((i + 0.5) / n, (j + 0.5) / n, (k + 0.5) / n));
+    const Eigen::VectorXd w = shape_wn.evaluate(G);
+    volume = (shi - slo).prod() * static_cast<double>((w.array() > 0.5).count()) / (n * n * n);
+  }
+  double max_volume = opt.max_volume;
+  if (max_volume == 0.0 && opt.target_elements > 0 && volume > 0.0)
+    max_volume = 1.5 * volume / opt.target_elements;
+  // Sample spacing: the edge of a regular tet of the largest volume, and no longer than the
+  // surface's typical edge (the mesh is finest there).
+  double h = sc.median_edge > 0.0 ? sc.median_edge : diag / 50.0;
+  if (max_volume > 0.0) h = std::min(h, std::cbrt(6.0 * std::sqrt(2.0) * max_volume));
+  // A surface much finer than the wanted domain would set the element count by itself: then
+  // the robust path meshes a subsample of its vertices (one per cell of size h) and the
+  // spacing follows the volume bound alone.
+  const bool too_fine =
+      max_volume > 0.0 && 2.0 * static_cast<double>(V_in.rows()) > volume / max_volume;
+  if (too_fine) h = std::cbrt(6.0 * std::sqrt(2.0) * max_volume);
+
+  // Handles inside the shape: point handles, and bones / cage edges sampled densely.
+  progress(opt, 0.1, "meshing");
+  const std::vector<Sample> samples = handle_samples(H, h);
+  {
+    const std::vector<Sample> fine = handle_samples(H, std::min(h, diag / 200.0) / 2.0);
+    Eigen::MatrixXd Q(static_cast<Eigen::Index>(fine.size()), 3);
+    for (size_t i = 0; i < fine.size(); ++i)
+      Q.row(static_cast<Eigen::Index>(i)) = fine[i].p.transpose();
+    const Eigen::VectorXd w = shape_wn.evaluate(Q);
+    for (size_t i = 0; i < fine.size(); ++i) {
+      if (w(static_cast<Eigen::Index>(i)) > 0.5) continue;
+      const bool is_point = fine[i].weight >= 0 && fine[i].weight < H.P.size();
+      throw InvalidInput("mesh_surface_3d: " + fine[i].who +
+                         (is_point ? " at " + fmt_point(fine[i].p) + " lies outside the shape"
+                                   : " leaves the shape at " + fmt_point(fine[i].p)) +
+                         " (winding number " + fmt(w(static_cast<Eigen::Index>(i))) + " <= 0.5)");
+    }
+  }
+  // Deduplicate samples (shared joints, a sample on a surface vertex).
+  std::unordered_map<Vec3, int, Vec3Hash, Vec3Eq> index;
+  Eigen::MatrixXd points(V_in.rows() + static_cast<Eigen::Index>(samples.size()) + 8, 3);
+  points.topRows(V_in.rows()) = V_in;
+  int np = static_cast<int>(V_in.rows());
+  for (int v = 0; v < np; ++v) index.emplace(V_in.row(v).transpose(), v);
+  std::vector<int> sample_point(samples.size());
+  for (size_t i = 0; i < samples.size(); ++i) {
+    const auto [it, fresh] = index.emplace(samples[i].p, np);
+    if (fresh) points.row(np++) = samples[i].p.transpose();
+    sample_point[i] = it->second;
+  }
+  std::vector<int> cage_point(static_cast<size_t>(H.C.rows()), -1);
+  for (Eigen::Index c = 0; c < H.C.rows(); ++c) {
+    const auto it = index.find(H.C.row(c).transpose());
+    if (it != index.end()) cage_point[static_cast<size_t>(c)] = it->second;
+  }
+  Eigen::MatrixXi cage_faces(CF.rows(), 3);
+  for (Eigen::Index f = 0; f < CF.rows(); ++f)
+    for (int k = 0; k < 3; ++k) cage_faces(f, k) = cage_point[static_cast<size_t>(CF(f, k))];
+
+  std::string quality = "pq" + switch_number(opt.radius_edge);
+  if (max_volume > 0.0) quality += "a" + switch_number(max_volume);
+  progress(opt, 0.2, "meshing");
+  bool done = false;
+  if (!sc.clean()) {
+    rep.reason = "the surface is not a closed manifold (" + sc.describe() + ")";
+  } else if (too_fine) {
+    rep.reason = "the surface has " + std::to_string(V_in.rows()) +
+                 " vertices, more than a domain of about " +
+                 std::to_string(static_cast<long>(volume / max_volume * 1.5)) +
+                 " tets resolves: its vertices are subsampled at spacing " + fmt(h);
+  } else if (opt.force_robust) {
+    rep.reason = "the robust path was asked for";
+  } else {
+    // Faces: only those of real (non-degenerate) triangles: the surface is clean here.
+    Eigen::MatrixXi facets(F.rows() + cage_faces.rows(), 3);
+    facets << F, cage_faces;
+    // Without Y TetGen may split surface edges (it never drops a vertex), which lets it
+    // refine near the surface; Y (surface kept exactly) is the retry for close facets.
+    tetgen::TetgenResult r = tetgen::tetrahedralize(points.topRows(np), facets, quality + "Q");
+    if (r.code == 4 || r.code == 5) {
+      r = tetgen::tetrahedralize(points.topRows(np), facets, quality + "YQ");
+      if (r.ok()) rep.notes.push_back("TetGen kept the surface unsplit (Y) after: " + r.message);
+    }
+    if (r.code == 1) throw ResourceLimit("mesh_surface_3d: TetGen ran out of memory");
+    if (r.ok()) {
+      std::vector<int> all(static_cast<size_t>(r.T.rows()));
+      std::iota(all.begin(), all.end(), 0);
+      out.domain = compact(r.V, r.T, all);
+      rep.method = "tetgen";
+      rep.reason = "the surface is closed and manifold (" + std::to_string(F.rows()) + " faces)";
+      done = true;
+    } else {
+      rep.reason = r.message + " (TetGen code " + std::to_string(r.code) + ")";
+    }
+  }
+  if (!done) {
+    // Robust path: mesh the points inside a padded box, keep the tets whose centroid has
+    // winding number above 1/2.
+    rep.method = "winding-number";
+    const Vec3 slo = shape_V.colwise().minCoeff().transpose().cwiseMin(lo);
+    const Vec3 shi = shape_V.colwise().maxCoeff().transpose().cwiseMax(hi);
+    const double pad = 0.05 * (shi - slo).norm() + 2.0 * h;
+    const Vec3 blo = slo.array() - pad, bhi = shi.array() + pad;
+    for (int c = 0; c < 8; ++c)
+      points.row(np + c) << (c & 1 ? bhi(0) : blo(0)), (c & 2 ? bhi(1) : blo(1)),
+          (c & 4 ? bhi(2) : blo(2));
+    Eigen::MatrixXi box(12, 3);
+    box << 0, 2, 3, 0, 3, 1, 4, 5, 7, 4, 7, 6, 0, 1, 5, 0, 5, 4, 2, 6, 7, 2, 7, 3, 0, 4, 6, 0, 6, 2,
+        1, 3, 7, 1, 7, 5;
+    box.array() += np;
+    Eigen::MatrixXd cloud = points.topRows(np + 8);
+    Eigen::MatrixXi cloud_box = box;
+    if (too_fine) {
+      // One surface vertex per grid cell, then the handle samples and the box.
+      std::unordered_map<long, int> cell;
+      std::vector<int> pick;
+      for (int v = 0; v < V_in.rows(); ++v) {
+        const Eigen::Vector3d g = ((V_in.row(v).transpose() - blo) / h).array().floor();
+        const long key = (static_cast<long>(g(0)) * 1000003L + static_cast<long>(g(1))) * 1000003L +
+                         static_cast<long>(g(2));
+        if (cell.emplace(key, v).second) pick.push_back(v);
+      }
+      const int ns = np - static_cast<int>(V_in.rows());
+      cloud.resize(static_cast<Eigen::Index>(pick.size()) + ns + 8, 3);
+      for (size_t i = 0; i < pick.size(); ++i)
+        cloud.row(static_cast<Eigen::Index>(i)) = V_in.row(pick[i]);
+      cloud.bottomRows(ns + 8) = points.middleRows(V_in.rows(), ns + 8);
+      cloud_box.array() += static_cast<int>(cloud.rows()) - (np + 8);
+      rep.notes.push_back(std::to_string(pick.size()) + " of the surface's " +
+                          std::to_string(V_in.rows()) + " vertices were meshed");
+    }
+    std::string robust_switches = "pq" + switch_number(opt.radius_edge) + "Q";
+    if (max_volume > 0.0) {
+      // Size the inside by a grid of points in the shape (about 6 tets per grid cube)
+      // rather than by a volume bound over the whole box, most of which is thrown away.
+      const double s = std::cbrt(4.0 * max_volume);
+      std::unordered_map<long, int> occupied;
+      auto key = [&](const Vec3& p) {
+        const Eigen::Vector3d g = ((p - blo) / s).array().floor();
+        return (static_cast<long>(g(0)) * 1000003L + static_cast<long>(g(1))) * 1000003L +
+               static_cast<long>(g(2));
+      };
+      for (Eigen::Index i = 0; i < cloud.rows(); ++i)
+        occupied.emplace(key(cloud.row(i).transpose()), 1);
+      const Vec3 slo2 = shape_V.colwise().minCoeff().transpose(),
+                 shi2 = shape_V.colwise().maxCoeff().transpose();
+      const Eigen::Vector3i n = ((shi2 - slo2) / s).array().ceil().cast<int>().cwiseMax(1);
+      std::vector<Vec3> grid;
+      for (int i = 0; i < n(0); ++i)
+        for (int j = 0; j < n(1); ++j)
+          for (int k = 0; k < n(2); ++k) {
+            const Vec3 p = slo2 + s * Vec3(i + 0.5, j + 0.5, k + 0.5);
+            if (!occupied.count(key(p))) grid.push_back(p);
+          }
+      Eigen::MatrixXd G(static_cast<Eigen::Index>(grid.size()), 3);
+      for (size_t i = 0; i < grid.size(); ++i)
+        G.row(static_cast<Eigen::Index>(i)) = grid[i].transpose();
+      const Eigen::VectorXd gw = shape_wn.evaluate(G);
+      const long nin = (gw.array() > 0.5).count();
+      Eigen::MatrixXd filled(cloud.rows() + nin, 3);
+      filled.topRows(cloud.rows()) = cloud;
+      Eigen::Index at = cloud.rows();
+      for (Eigen::Index i = 0; i < G.rows(); ++i)
+        if (gw(i) > 0.5) filled.row(at++) = G.row(i);
+      cloud.swap(filled);
+    }
+    const auto tg = std::chrono::steady_clock::now();
+    const tetgen::TetgenResult r = tetgen::tetrahedralize(cloud, cloud_box, robust_switches);
+    const auto tw = std::chrono::steady_clock::now();
+    if (r.code == 1) throw ResourceLimit("mesh_surface_3d: TetGen ran out of memory");
+    if (!r.ok())
+      throw InvalidInput("mesh_surface_3d: the robust path failed too: " + r.message +
+                         " meshing the points in a box");
+    progress(opt, 0.6, "meshing");
+    Eigen::MatrixXd centroids(r.T.rows(), 3);
+    for (Eigen::Index t = 0; t < r.T.rows(); ++t)
+      centroids.row(t) =
+          (r.V.row(r.T(t, 0)) + r.V.row(r.T(t, 1)) + r.V.row(r.T(t, 2)) + r.V.row(r.T(t, 3))) / 4.0;
+    const Eigen::VectorXd w = shape_wn.evaluate(centroids);
+    std::vector<int> keep;
+    for (Eigen::Index t = 0; t < r.T.rows(); ++t)
+      if (w(t) > 0.5) keep.push_back(static_cast<int>(t));
+    rep.notes.push_back(
+        "TetGen " + fmt(std::chrono::duration<double>(tw - tg).count()) + " s for " +
+        std::to_string(r.T.rows()) + " tets in the box, winding numbers " +
+        fmt(std::chrono::duration<double>(std::chrono::steady_clock::now() - tw).count()) + " s");
+    if (keep.empty()) throw InvalidInput("mesh_surface_3d: no tetrahedron lies inside the shape");
+    out.domain = compact(r.V, r.T, keep);
+    rep.notes.push_back(
+        "the domain's boundary follows the surface up to one tet (its surface "
+        "vertices are domain vertices where a kept tet uses them)");
+  }
+  progress(opt, 0.9, "meshing");
+  check_domain(out.domain, samples, rep.method);
+  out.handles = H;
+  rep.vertices = out.domain.V.rows();
+  rep.elements = out.domain.T.rows();
+  rep.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  progress(opt, 1.0, "meshing");
+  return out;
+}
+
+}  // namespace bbw
