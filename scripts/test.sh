@@ -13,3 +13,6 @@ cmake --build build/release -j "$jobs"
 cmake -S . -B build/asan -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DBBW_SANITIZE=ON >/dev/null
 cmake --build build/asan -j "$jobs"
 (cd build/asan && ASAN_OPTIONS=detect_leaks=1 ctest --output-on-failure -j "$jobs" -E '^Heavy')
+# Every reader's libFuzzer target (clang, ASan + UBSan) for a bounded time; fails on any
+# finding (see fuzz/ and scripts/fuzz.sh).
+bash scripts/fuzz.sh 15 build/fuzz

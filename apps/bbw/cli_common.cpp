@@ -58,14 +58,27 @@ Rig load_rig(const std::string& domain_path, const std::string& handles_path) {
   return rig;
 }
 
-void write_weights(const std::string& path, const Eigen::MatrixXd& W, bool binary) {
+void check_weights_format(const std::string& path) {
   const std::string ext = std::filesystem::path(path).extension().string();
-  if (ext == ".dmat")
-    write_dmat(path, W, binary);
-  else if (ext == ".csv")
-    write_csv(path, W);
-  else
+  if (ext != ".dmat" && ext != ".csv")
     throw Error(path + ": unknown weights format '" + ext + "' (use .dmat or .csv)");
+}
+
+void write_weights(const std::string& path, const Eigen::MatrixXd& W, bool binary) {
+  check_weights_format(path);
+  if (std::filesystem::path(path).extension() == ".dmat")
+    write_dmat(path, W, binary);
+  else
+    write_csv(path, W);
+}
+
+void refuse_same_output(const std::string& a, const std::string& b) {
+  if (a.empty() || b.empty()) return;
+  namespace fs = std::filesystem;
+  std::error_code ec1, ec2;
+  const fs::path pa = fs::weakly_canonical(a, ec1), pb = fs::weakly_canonical(b, ec2);
+  if (!ec1 && !ec2 && pa == pb)
+    throw Error(a + ": given for two outputs; each output needs its own file");
 }
 
 void refuse_overwrite(const std::string& out, const std::string& in) {

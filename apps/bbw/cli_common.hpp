@@ -72,6 +72,10 @@ nlohmann::json meshing_json(const MeshingReport& r);
 
 // Writes W by the extension of path: ".dmat" (ASCII, or binary when `binary`) or ".csv".
 void write_weights(const std::string& path, const Eigen::MatrixXd& W, bool binary);
+// Throws Error unless path ends in ".dmat" or ".csv" (checked before any work).
+void check_weights_format(const std::string& path);
+// Throws Error when two outputs name the same file (empty names are not outputs).
+void refuse_same_output(const std::string& a, const std::string& b);
 
 // Throws Error when `out` names the same file as `in`.
 void refuse_overwrite(const std::string& out, const std::string& in);

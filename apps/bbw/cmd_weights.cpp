@@ -132,6 +132,10 @@ int run_weights(const WeightsArgs& a) {
     refuse_overwrite(a.domain_out, a.domain);
     refuse_overwrite(a.domain_out, a.handles);
   }
+  refuse_same_output(a.output, a.report);
+  refuse_same_output(a.output, a.domain_out);
+  refuse_same_output(a.report, a.domain_out);
+  check_weights_format(a.output);  // before minutes of solving, not after
   if (needs_meshing(a.domain, a.remesh)) return run_weights_meshed(a);
   if (!a.domain_out.empty())
     throw Error("--domain-out: " + a.domain +

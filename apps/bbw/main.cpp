@@ -53,7 +53,7 @@ void add_meshing_options(CLI::App* app, MeshingOptions& m) {
   app->add_option("--max-volume", m.max_volume, "3D: largest tet volume (0: from --elements)")
       ->check(CLI::NonNegativeNumber);
   app->add_option("--elements", m.target_elements,
-                  "wanted element count (0: set by the surface's resolution)")
+                  "wanted element count (0: 5,000 triangles in 2D, 50,000 tets in 3D)")
       ->check(CLI::NonNegativeNumber);
   app->add_option("--radius-edge", m.radius_edge, "3D: TetGen's quality bound (q)")
       ->check(CLI::Range(1.0, 10.0))

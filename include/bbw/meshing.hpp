@@ -53,7 +53,8 @@ struct MeshingOptions {
   double radius_edge = 1.5;   // 3D: TetGen's quality bound q (circumradius / shortest edge)
   double max_area = 0.0;      // 2D: largest triangle area (0: from target_elements)
   double max_volume = 0.0;    // 3D: largest tet volume (0: from target_elements)
-  int target_elements = 0;    // wanted element count when no max area/volume (0: default)
+  int target_elements = 0;    // wanted element count when no max area/volume (0: default,
+                              // 5,000 triangles in 2D, 50,000 tets in 3D)
   bool force_robust = false;  // 3D: always take the winding-number path
   ProgressFn progress;        // optional; returning false cancels (throws Cancelled)
 };

@@ -336,9 +336,12 @@ MeshedDomain mesh_surface_3d(const Eigen::MatrixXd& V_in, const Eigen::MatrixXi&
     const Eigen::VectorXd w = shape_wn.evaluate(G);
     volume = (shi - slo).prod() * static_cast<double>((w.array() > 0.5).count()) / (n * n * n);
   }
+  // Without a size, a domain of about kDefaultTets tets: enough for smooth weights, and a
+  // solve of seconds to a minute (an unbounded quality mesh of a fine surface is huge).
+  constexpr int kDefaultTets = 50000;
+  const int target = opt.target_elements > 0 ? opt.target_elements : kDefaultTets;
   double max_volume = opt.max_volume;
-  if (max_volume == 0.0 && opt.target_elements > 0 && volume > 0.0)
-    max_volume = 1.5 * volume / opt.target_elements;
+  if (max_volume == 0.0 && volume > 0.0) max_volume = 1.5 * volume / target;
   // Sample spacing: the edge of a regular tet of the largest volume, and no longer than the
   // surface's typical edge (the mesh is finest there).
   double h = sc.median_edge > 0.0 ? sc.median_edge : diag / 50.0;
@@ -352,7 +355,9 @@ MeshedDomain mesh_surface_3d(const Eigen::MatrixXd& V_in, const Eigen::MatrixXi&
 
   // Handles inside the shape: point handles, and bones / cage edges sampled densely.
   progress(opt, 0.1, "meshing");
-  const std::vector<Sample> samples = handle_samples(H, h);
+  // Half the local edge, so the domain's edges along a bone (which TetGen may refine
+  // further near a thin part) stay no longer than the edges around it.
+  const std::vector<Sample> samples = handle_samples(H, 0.5 * h);
   {
     const std::vector<Sample> fine = handle_samples(H, std::min(h, diag / 200.0) / 2.0);
     Eigen::MatrixXd Q(static_cast<Eigen::Index>(fine.size()), 3);
@@ -406,12 +411,21 @@ MeshedDomain mesh_surface_3d(const Eigen::MatrixXd& V_in, const Eigen::MatrixXi&
     // Faces: only those of real (non-degenerate) triangles: the surface is clean here.
     Eigen::MatrixXi facets(F.rows() + cage_faces.rows(), 3);
     facets << F, cage_faces;
-    // Without Y TetGen may split surface edges (it never drops a vertex), which lets it
-    // refine near the surface; Y (surface kept exactly) is the retry for close facets.
-    tetgen::TetgenResult r = tetgen::tetrahedralize(points.topRows(np), facets, quality + "Q");
-    if (r.code == 4 || r.code == 5) {
-      r = tetgen::tetrahedralize(points.topRows(np), facets, quality + "YQ");
-      if (r.ok()) rep.notes.push_back("TetGen kept the surface unsplit (Y) after: " + r.message);
+    // Y keeps the surface unsplit, so a fine surface does not force a fine quality mesh
+    // next to it (without Y the arm's 8k-vertex surface gives 350k tets for a 50k target).
+    // TetGen 1.5 with Y may however add no interior points at all on a coarse surface (a
+    // box gives 6 tets): then, or when Y fails, mesh again letting it split the surface.
+    tetgen::TetgenResult r = tetgen::tetrahedralize(points.topRows(np), facets, quality + "YQ");
+    if (!r.ok() || r.T.rows() < target / 10) {
+      const std::string why = r.ok() ? "keeping the surface unsplit (Y) gave only " +
+                                           std::to_string(r.T.rows()) + " tets"
+                                     : "keeping the surface unsplit (Y) failed: " + r.message;
+      tetgen::TetgenResult split =
+          tetgen::tetrahedralize(points.topRows(np), facets, quality + "Q");
+      if (split.ok() || !r.ok()) {
+        r = std::move(split);
+        if (r.ok()) rep.notes.push_back("TetGen split the surface: " + why);
+      }
     }
     if (r.code == 1) throw ResourceLimit("mesh_surface_3d: TetGen ran out of memory");
     if (r.ok()) {

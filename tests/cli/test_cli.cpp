@@ -216,3 +216,18 @@ TEST_F(Cli, InterruptStopsCleanlyAndWritesNothing) {
   EXPECT_NE(err.str().find("interrupted"), std::string::npos) << err.str();
   EXPECT_FALSE(fs::exists(p("W.dmat")));
 }
+
+TEST_F(Cli, TwoOutputsNamingOneFileAndUnknownFormatAreRefusedBeforeSolving) {
+  const CliRun same = run_bbw("weights " + p("bar.obj") + " " + p("bar.tgf") + " -o " +
+                                  p("W.dmat") + " --report " + p("W.dmat"),
+                              dir_);
+  EXPECT_EQ(same.code, 2) << same.err;
+  EXPECT_NE(same.err.find("two outputs"), std::string::npos) << same.err;
+  EXPECT_FALSE(fs::exists(p("W.dmat")));
+  const CliRun fmt = run_bbw("weights " + p("bar.obj") + " " + p("bar.tgf") + " -o " + p("W.txt") +
+                                 " --report " + p("r.json"),
+                             dir_);
+  EXPECT_EQ(fmt.code, 2) << fmt.err;
+  EXPECT_NE(fmt.err.find("unknown weights format"), std::string::npos) << fmt.err;
+  EXPECT_FALSE(fs::exists(p("r.json")));  // refused before the solve wrote its report
+}

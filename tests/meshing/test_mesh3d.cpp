@@ -149,7 +149,8 @@ TEST(Mesh3dErrors, HandleOutsideBoneLeavingAndLooseComponent) {
   const std::string loose = message_of([&] {
     bbw::mesh_surface_3d(V, F, make_handles({{0.5, 0.5, 0.5}}, {}), {});
   });
-  EXPECT_NE(loose.find("tets around (3.5, 0.5, 0.5))"), std::string::npos) << loose;
+  // The component's centre (of its tets' centroids) is near the loose box's (3.5, 0.5, 0.5).
+  EXPECT_NE(loose.find("tets around (3.5"), std::string::npos) << loose;
   EXPECT_NE(loose.find("touches no handle"), std::string::npos) << loose;
   // With a handle in each, both are meshed.
   const bbw::MeshedDomain m =
@@ -222,7 +223,7 @@ TEST(Mesh3dRobust, ForcedRobustOnAClosedBox) {
 // first, then the farthest from the chosen ones.
 bbw::Handles interior_handles(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F) {
   const Eigen::Vector3d lo = V.colwise().minCoeff(), hi = V.colwise().maxCoeff();
-  constexpr int n = 14;
+  constexpr int n = 24;
   Eigen::MatrixXd G(n * n * n, 3);
   for (int i = 0; i < n * n * n; ++i)
     G.row(i) = (lo + (hi - lo).cwiseProduct(Eigen::Vector3d(
@@ -230,8 +231,12 @@ bbw::Handles interior_handles(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F
                    .transpose();
   const Eigen::VectorXd w = bbw::winding_number(V, F, G);
   std::vector<Eigen::Vector3d> in;
+  // Clearly inside (|w| > 0.9; inward surfaces give -1), or for open surfaces (the beetle)
+  // the points most inside, above the mesher's 1/2.
+  const double wmax = w.cwiseAbs().maxCoeff();
+  const double cut = wmax > 0.9 ? 0.9 : 0.5 + 0.5 * (wmax - 0.5);
   for (int i = 0; i < G.rows(); ++i)
-    if (w(i) > 0.9) in.push_back(G.row(i).transpose());
+    if (std::abs(w(i)) > cut) in.push_back(G.row(i).transpose());
   std::vector<Eigen::Vector3d> pick;
   if (in.empty()) return make_handles({}, {});
   pick.push_back(in[in.size() / 2]);
@@ -289,10 +294,18 @@ TEST(HeavyMesh3dBad, EveryBadFileYieldsWeightsOrAClearError) {
     }
     const bbw::Handles H = interior_handles(s.V, s.F);
     if (H.P.size() == 0) {
-      // Nothing inside (e.g. an open sheet): any handle is outside, and that is the error.
-      const std::string msg = message_of(
-          [&] { bbw::mesh_surface_3d(s.V, s.F, make_handles({s.V.colwise().mean()}, {}), {}); });
-      EXPECT_NE(msg.find("point handle 0"), std::string::npos) << name << ": " << msg;
+      // Nothing clearly inside (e.g. an open sheet): a handle at the mean vertex gives weights
+      // through the robust path, or an error naming it.
+      bbw::MeshingOptions small;
+      small.target_elements = 5000;
+      const bbw::Handles mean = make_handles({s.V.colwise().mean()}, {});
+      try {
+        const bbw::MeshedDomain m = bbw::mesh_surface_3d(s.V, s.F, mean, small);
+        expect_weights(m, name);
+      } catch (const bbw::InvalidInput& e) {
+        EXPECT_NE(std::string(e.what()).find("point handle 0"), std::string::npos)
+            << name << ": " << e.what();
+      }
       continue;
     }
     bbw::MeshingOptions opt;
