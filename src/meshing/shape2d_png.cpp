@@ -6,6 +6,9 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <fstream>
+#include <iterator>
+#include <limits>
 #include <string>
 #include <unordered_map>
 #include <vector>
@@ -228,12 +231,54 @@ std::vector<std::vector<Pt>> simplify(const std::vector<std::vector<Pt>>& loops,
   return out;
 }
 
+// The file's bytes, after checking the PNG chunk structure: stb_image allocates what a
+// chunk's length field claims before reading it, so a 100-byte file could ask for
+// gigabytes (found by fuzzing: tests/corpus/png/). Every chunk must fit in the file.
+std::vector<unsigned char> read_png_bytes(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw ParseError(path, 0, "cannot open file");
+  std::vector<unsigned char> b((std::istreambuf_iterator<char>(in)),
+                               std::istreambuf_iterator<char>());
+  static const unsigned char sig[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n'};
+  if (b.size() < 8 || !std::equal(sig, sig + 8, b.begin()))
+    throw ParseError(path, 0, "not a PNG file (bad signature)");
+  if (b.size() > static_cast<size_t>(std::numeric_limits<int>::max()))
+    throw ParseError(path, 0, "file too large");
+  size_t at = 8;
+  // stb reads a chunk's length and type (8 bytes) and allocates before reading its data:
+  // check every header that fits, even a last, truncated one.
+  while (at + 8 <= b.size()) {
+    const size_t len = (size_t(b[at]) << 24) | (size_t(b[at + 1]) << 16) |
+                       (size_t(b[at + 2]) << 8) | size_t(b[at + 3]);
+    if (len > b.size() - at - 8)
+      throw ParseError(path, 0,
+                       "PNG chunk at byte " + std::to_string(at) + " claims " +
+                           std::to_string(len) + " bytes, more than the file holds");
+    if (std::equal(b.begin() + at + 4, b.begin() + at + 8, "IEND")) break;
+    // stb copies an empty IDAT from a null buffer (undefined behaviour): refuse it.
+    if (len == 0 && std::equal(b.begin() + at + 4, b.begin() + at + 8, "IDAT"))
+      throw ParseError(path, 0, "empty PNG IDAT chunk at byte " + std::to_string(at));
+    at += 12 + len;
+  }
+  return b;
+}
+
 }  // namespace
 
 Shape2D read_png_shape(const std::string& path, double simplify_tol) {
   if (!(simplify_tol >= 0)) throw InvalidInput("read_png_shape: simplify_tol must be >= 0");
+  const std::vector<unsigned char> bytes = read_png_bytes(path);
+  const auto* data = bytes.data();
+  const int size = static_cast<int>(bytes.size());
   int w = 0, h = 0, n = 0;
-  stbi_uc* px = stbi_load(path.c_str(), &w, &h, &n, 4);
+  // The header's size first: a small file may claim gigapixels.
+  constexpr long kMaxPixels = 64L * 1024 * 1024;
+  if (stbi_info_from_memory(data, size, &w, &h, &n) && static_cast<long>(w) * h > kMaxPixels)
+    throw ParseError(path, 0,
+                     "image is " + std::to_string(w) + " x " + std::to_string(h) +
+                         " pixels, more than the limit of " + std::to_string(kMaxPixels) +
+                         " pixels");
+  stbi_uc* px = stbi_load_from_memory(data, size, &w, &h, &n, 4);
   if (!px) throw ParseError(path, 0, std::string("cannot read PNG: ") + stbi_failure_reason());
   const long np = static_cast<long>(w) * h;
   std::vector<char> mask(static_cast<size_t>(np));

@@ -356,7 +356,11 @@ class SvgReader {
     const double r = std::max(rx, ry) * m.max_stretch();
     double step = kPi / 2;
     if (r > tol_) step = std::min(step, 2.0 * std::acos(1.0 - tol_ / r));
-    const int n = std::clamp(static_cast<int>(std::ceil(std::abs(dt) / step)), 1, 100000);
+    // In double first: a huge radius makes the chord step 0 and the count infinite.
+    const double want = std::ceil(std::abs(dt) / step);
+    const int n = want >= 1.0 && want < 100000.0 ? static_cast<int>(want)
+                  : want >= 1.0                  ? 100000
+                                                 : 1;
     const double cp = std::cos(phi), sp = std::sin(phi);
     for (int i = include_start ? 0 : 1; i <= n; ++i) {
       const double t = t0 + dt * i / n;
