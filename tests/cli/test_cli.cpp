@@ -9,27 +9,14 @@
 
 #include "bbw/examples.hpp"
 #include "bbw/io.hpp"
+#include "cli_run.hpp"
 
 namespace fs = std::filesystem;
 
 namespace {
 
-struct CliRun {
-  int code;
-  std::string err;
-};
-
-// Runs the bbw binary with arguments, capturing stderr.
-CliRun run_bbw(const std::string& args, const fs::path& dir) {
-  const fs::path err = dir / "stderr.txt";
-  const std::string cmd = std::string(BBW_CLI) + " " + args + " 2> " + err.string() + " > " +
-                          (dir / "stdout.txt").string();
-  const int status = std::system(cmd.c_str());
-  std::ifstream f(err);
-  std::stringstream ss;
-  ss << f.rdbuf();
-  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, ss.str()};
-}
+using bbw::test::CliRun;
+using bbw::test::run_bbw;
 
 class Cli : public ::testing::Test {
  protected:

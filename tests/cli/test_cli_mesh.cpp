@@ -10,26 +10,14 @@
 
 #include "bbw/io.hpp"
 #include "bbw/meshing.hpp"
+#include "cli_run.hpp"
 
 namespace fs = std::filesystem;
 
 namespace {
 
-struct CliRun {
-  int code;
-  std::string err;
-};
-
-CliRun run_bbw(const std::string& args, const fs::path& dir) {
-  const fs::path err = dir / "stderr.txt";
-  const std::string cmd = std::string(BBW_CLI) + " " + args + " 2> " + err.string() + " > " +
-                          (dir / "stdout.txt").string();
-  const int status = std::system(cmd.c_str());
-  std::ifstream f(err);
-  std::stringstream ss;
-  ss << f.rdbuf();
-  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, ss.str()};
-}
+using bbw::test::CliRun;
+using bbw::test::run_bbw;
 
 nlohmann::json read_json(const fs::path& p) {
   std::ifstream f(p);
