@@ -60,13 +60,19 @@ struct KktScale {
 // solve_box_qp is measured against). Throws Error when A is not positive definite.
 Eigen::MatrixXd solve_unconstrained(const Eigen::SparseMatrix<double>& A, const Eigen::MatrixXd& R);
 
+// Rounding bound of g = A x - r computed in double: 64 eps ((|A| |x|)_i + |r_i|) per row
+// (r may be empty: 0).
+Eigen::VectorXd gradient_rounding(const Eigen::SparseMatrix<double>& A, const Eigen::VectorXd& x,
+                                  const Eigen::VectorXd& r);
+
 // Throws ResourceLimit when `need` bytes exceed `limit` (> 0); `what` says what needs them.
 void check_memory(double need, double limit, const std::string& what);
 // "1.5 GiB", "320 MiB", ...
 std::string format_bytes(double bytes);
 
 // Projected-gradient residual of x for the box QP: max over i of |g_i| where
-// 0 < x_i < 1, |min(g_i,0)| where x_i = 0, max(g_i,0) where x_i = 1, with g = A x - r.
+// 0 < x_i < 1, |min(g_i,0)| where x_i = 0, max(g_i,0) where x_i = 1, with g = A x - r,
+// each term less the rounding error of g_i (64 eps ((|A| |x|)_i + |r_i|)).
 double projected_gradient_norm(const Eigen::SparseMatrix<double>& A, const Eigen::VectorXd& x,
                                const Eigen::VectorXd& r);
 

@@ -112,7 +112,11 @@ UnconstrainedResult biharmonic_unconstrained(const Eigen::MatrixXd& V, const Eig
 // KKT relative residual of one handle's solution w (#V) of the box QP with Hessian Q:
 // with g = Q w, over free vertices the projected gradient (g where 0 < w < 1, min(g,0)
 // where w = 0, max(g,0) where w = 1), its max magnitude divided by max |g| over the
-// constrained vertices b. `fixed` marks constrained vertices (#V, true at b).
+// constrained vertices b. `fixed` marks constrained vertices (#V, true at b). Each g_i
+// is only known to within its rounding error, 64 eps (|Q| |w|)_i, so that much is taken
+// off each projected-gradient term: a weight that is constant on every component (g is
+// rounding everywhere, the denominator too) certifies with residual 0 instead of
+// rounding over rounding.
 double kkt_residual(const Eigen::SparseMatrix<double>& Q, const Eigen::VectorXd& w,
                     const std::vector<char>& fixed);
 

@@ -10,6 +10,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <limits>
 #include <memory>
 #include <thread>
 #include <unordered_set>
@@ -34,7 +35,9 @@ void gradient(const Eigen::SparseMatrix<double>& A, const Eigen::VectorXd& x,
   g -= r;
 }
 
-double projected_norm(const Eigen::VectorXd& x, const Eigen::VectorXd& g) {
+// Max projected-gradient term, each less its rounding bound e_i.
+double projected_norm(const Eigen::VectorXd& x, const Eigen::VectorXd& g,
+                      const Eigen::VectorXd& e) {
   double m = 0.0;
   for (Eigen::Index i = 0; i < x.size(); ++i) {
     double v;
@@ -44,7 +47,7 @@ double projected_norm(const Eigen::VectorXd& x, const Eigen::VectorXd& g) {
       v = std::max(g[i], 0.0);
     else
       v = g[i];
-    m = std::max(m, std::abs(v));
+    m = std::max(m, std::abs(v) - e[i]);
   }
   return m;
 }
@@ -109,7 +112,8 @@ HandleReport solve_column(const Problem& P, int j, const Eigen::VectorXd& r,
     // Certificate on the iterate clipped to the box: the answer we would return.
     xc = x.cwiseMax(0.0).cwiseMin(1.0);
     gradient(A, xc, r, g);
-    const double kkt = projected_norm(xc, g) / scale_at(P.scale, j, xc);
+    const double kkt =
+        projected_norm(xc, g, gradient_rounding(A, xc, r)) / scale_at(P.scale, j, xc);
     if (kkt < best_kkt) {
       best_kkt = kkt;
       best = xc;
@@ -170,7 +174,17 @@ double projected_gradient_norm(const Eigen::SparseMatrix<double>& A, const Eigen
                                const Eigen::VectorXd& r) {
   Eigen::VectorXd g;
   gradient(A, x, r, g);
-  return projected_norm(x, g);
+  return projected_norm(x, g, gradient_rounding(A, x, r));
+}
+
+Eigen::VectorXd gradient_rounding(const Eigen::SparseMatrix<double>& A, const Eigen::VectorXd& x,
+                                  const Eigen::VectorXd& r) {
+  Eigen::VectorXd e = Eigen::VectorXd::Zero(A.rows());
+  for (int c = 0; c < A.outerSize(); ++c)
+    for (Eigen::SparseMatrix<double>::InnerIterator it(A, c); it; ++it)
+      e[it.row()] += std::abs(it.value() * x[c]);
+  if (r.size() == e.size()) e += r.cwiseAbs();
+  return 64.0 * std::numeric_limits<double>::epsilon() * e;
 }
 
 Eigen::MatrixXd solve_unconstrained(const Eigen::SparseMatrix<double>& A,

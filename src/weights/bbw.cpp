@@ -190,6 +190,7 @@ std::string BbwResult::brief_report() const {
 double kkt_residual(const Eigen::SparseMatrix<double>& Q, const Eigen::VectorXd& w,
                     const std::vector<char>& fixed) {
   const Eigen::VectorXd g = Q * w;
+  const Eigen::VectorXd e = gradient_rounding(Q, w, Eigen::VectorXd());
   double num = 0.0, den = 0.0;
   for (Eigen::Index i = 0; i < w.size(); ++i) {
     if (fixed[i]) {
@@ -201,7 +202,7 @@ double kkt_residual(const Eigen::SparseMatrix<double>& Q, const Eigen::VectorXd&
       v = std::min(v, 0.0);
     else if (w[i] >= 1.0)
       v = std::max(v, 0.0);
-    num = std::max(num, std::abs(v));
+    num = std::max(num, std::abs(v) - e[i]);
   }
   return den > 0.0 ? num / den : num;
 }

@@ -109,7 +109,7 @@ TEST_F(Cli, RefusesToOverwriteAnInput) {
 
 TEST_F(Cli, NotConvergedExitsThreeWithoutWeights) {
   const CliRun r = run_bbw("weights " + p("bar.obj") + " " + p("bar.tgf") + " -o " + p("W.dmat") +
-                               " --max-iter 1 --admm 0 --tol 1e-15 --report " + p("r.json"),
+                               " --max-iter 1 --admm 0 --report " + p("r.json"),
                            dir_);
   EXPECT_EQ(r.code, 3) << r.err;
   EXPECT_FALSE(fs::exists(p("W.dmat")));

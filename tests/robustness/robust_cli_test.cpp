@@ -28,6 +28,19 @@ class RobustCli : public ::testing::Test {
   std::string weights_args(const std::string& out) const {
     return "weights " + q(domain_) + " " + q(handles_) + " -o " + q(out);
   }
+  // A run that cannot converge: one active-set iteration from the unconstrained start, with
+  // interior handles whose supports need several (inputs written on first use).
+  std::string unconverged_args(const std::string& out) {
+    if (fine_.empty()) {
+      const Grid g = grid(25);
+      fine_ = dir_.write("fine.obj", obj_text(g.V, g.F));
+      Eigen::MatrixXd C(4, 2);
+      C << 0.25, 0.25, 0.75, 0.25, 0.5, 0.75, 0.5, 0.5;
+      fine_handles_ = dir_.write("fine.tgf", tgf_text(C));
+    }
+    return "weights " + q(fine_) + " " + q(fine_handles_) + " -o " + q(out) +
+           " --max-iter 1 --admm 0";
+  }
   // The inputs are byte for byte what SetUp wrote.
   void expect_inputs_intact() {
     const Grid g = grid(6);
@@ -42,7 +55,7 @@ class RobustCli : public ::testing::Test {
       EXPECT_EQ(name.find(".tmp."), std::string::npos) << "left behind: " << name;
   }
   TempDir dir_;
-  std::string domain_, handles_;
+  std::string domain_, handles_, fine_, fine_handles_;
 };
 
 TEST_F(RobustCli, SuccessWritesExactlyTheOutputs) {
@@ -96,8 +109,7 @@ TEST_F(RobustCli, FailureKeepsAnExistingOutputAndCreatesNone) {
   EXPECT_NE(r.err.find(bad + ":3"), std::string::npos) << r.err;
   EXPECT_EQ(read_text(w), "old weights\n");
   // Not converged (exit 3): the weights are not written, the report is.
-  r = bbw(weights_args(w) + " --max-iter 1 --admm 0 --tol 1e-15 --report " +
-          q(dir_.file("r.json")));
+  r = bbw(unconverged_args(w) + " --report " + q(dir_.file("r.json")));
   EXPECT_EQ(r.code, 3) << r.describe();
   EXPECT_EQ(read_text(w), "old weights\n");
   EXPECT_TRUE(fs::exists(dir_.file("r.json")));
@@ -150,7 +162,7 @@ TEST_F(RobustCli, ExitCodesAreTheDocumentedOnes) {
   const CliRun folder = bbw("weights " + q(dir_.path().string()) + "/run " + q(handles_) + " -o " +
                             q(dir_.file("W2.dmat")));
   EXPECT_EQ(folder.code, 2) << folder.describe();
-  EXPECT_EQ(bbw(weights_args(dir_.file("W2.dmat")) + " --max-iter 1 --admm 0 --tol 1e-15").code, 3);
+  EXPECT_EQ(bbw(unconverged_args(dir_.file("W2.dmat"))).code, 3);
   EXPECT_FALSE(fs::exists(dir_.file("W2.dmat")));
   // Invalid option values that parse are bad input, not a crash.
   const CliRun tol = bbw(weights_args(dir_.file("W2.dmat")) + " --tol -1");

@@ -307,3 +307,49 @@ TEST(BbwResources, TimeLimitAndCancelStopWithAStatus) {
   bad.time_limit = -1.0;
   EXPECT_THROW((void)bbw::bbw(ex.V, ex.T, bc.b, bc.bc, bad), bbw::InvalidInput);
 }
+
+namespace {
+// Two disjoint n x n grids of unit squares (2D), the second shifted along x.
+void two_squares(int n, Eigen::MatrixXd& V, Eigen::MatrixXi& T) {
+  const int per = (n + 1) * (n + 1);
+  V.resize(2 * per, 2);
+  T.resize(2 * 2 * n * n, 3);
+  int t = 0;
+  for (int c = 0; c < 2; ++c) {
+    for (int y = 0; y <= n; ++y)
+      for (int x = 0; x <= n; ++x) V.row(c * per + y * (n + 1) + x) << x + c * (n + 3), y;
+    for (int y = 0; y < n; ++y)
+      for (int x = 0; x < n; ++x) {
+        const int a = c * per + y * (n + 1) + x, b = a + 1, d = a + n + 1, e = d + 1;
+        T.row(t++) << a, b, e;
+        T.row(t++) << a, e, d;
+      }
+  }
+}
+}  // namespace
+
+// Each component holds one handle, so each weight is constant on every component: its
+// gradient is rounding everywhere, the constrained vertices included, and the relative
+// residual must not turn rounding over rounding into a failure.
+TEST(Bbw, WeightConstantOnEveryComponentIsCertified) {
+  for (double scale : {1e-4, 1.0, 1e4}) {
+    Eigen::MatrixXd V;
+    Eigen::MatrixXi T;
+    two_squares(6, V, T);
+    V *= scale;
+    const int per = 49;
+    Eigen::VectorXi b(2);
+    b << 24, per + 24;  // the centres
+    const Eigen::MatrixXd bc = Eigen::MatrixXd::Identity(2, 2);
+    for (Normalize n : {Normalize::none, Normalize::divide}) {
+      bbw::BbwOptions opt;
+      opt.normalize = n;
+      const bbw::BbwResult r = bbw::bbw(V, T, b, bc, opt);
+      EXPECT_TRUE(r.ok()) << "scale " << scale << ": " << r.brief_report();
+      for (int v = 0; v < 2 * per; ++v) {
+        EXPECT_NEAR(r.W(v, 0), v < per ? 1.0 : 0.0, 1e-12) << "vertex " << v;
+        EXPECT_NEAR(r.W(v, 1), v < per ? 0.0 : 1.0, 1e-12) << "vertex " << v;
+      }
+    }
+  }
+}
