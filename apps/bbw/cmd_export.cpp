@@ -27,34 +27,6 @@ bool is_tet_mesh(const std::string& path) {
   return e == ".mesh" || e == ".node" || e == ".ele";
 }
 
-// A relative-rotation pose (libigl tutorial 403, like rigs/hand-pose.dmat): 4 #BE values
-// (x, y, z, w) per bone, in bone order: one column of 4 #BE rows, or #BE rows of 4.
-std::vector<Eigen::Quaterniond> read_pose_dmat(const std::string& path, int bones) {
-  const Eigen::MatrixXd D = read_dmat(path);
-  std::vector<double> x;
-  if (D.cols() == 1 && D.rows() == 4 * bones) {
-    x.assign(D.data(), D.data() + D.size());
-  } else if (D.rows() == bones && D.cols() == 4) {
-    for (int i = 0; i < bones; ++i)
-      for (int c = 0; c < 4; ++c) x.push_back(D(i, c));
-  } else {
-    throw InvalidInput(path + ": a pose needs 4 values (x y z w) per bone for " +
-                       std::to_string(bones) + " bones (" + std::to_string(4 * bones) + " x 1 or " +
-                       std::to_string(bones) + " x 4), got " + std::to_string(D.rows()) + " x " +
-                       std::to_string(D.cols()));
-  }
-  std::vector<Eigen::Quaterniond> q(bones);
-  for (int i = 0; i < bones; ++i) {
-    q[i] = Eigen::Quaterniond(x[4 * i + 3], x[4 * i], x[4 * i + 1], x[4 * i + 2]);
-    const double n = q[i].norm();
-    // Unit within 1e-6, as `bbw deform` requires of the same files (docs/pose-files.md).
-    if (!std::isfinite(n) || std::abs(n - 1.0) > 1e-6)
-      throw InvalidInput(path + ": bone " + std::to_string(i) + ": not a unit quaternion (norm " +
-                         std::to_string(n) + ")");
-  }
-  return q;
-}
-
 GltfAnimation load_animation(const ExportArgs& a, const Handles& H) {
   const int bones = static_cast<int>(H.BE.rows());
   GltfAnimation an;
@@ -82,7 +54,7 @@ GltfAnimation load_animation(const ExportArgs& a, const Handles& H) {
     if (lower_ext(a.animation[p]) == ".bvh")
       throw InvalidInput(a.animation[p] + ": a BVH must be the only --animation file");
     an.times.push_back(static_cast<double>(p + 1) * a.frame_time);
-    an.rotations.push_back(read_pose_dmat(a.animation[p], bones));
+    an.rotations.push_back(read_bone_rotations(a.animation[p], H));
   }
   return an;
 }

@@ -491,6 +491,19 @@ TEST(GltfCli, BadInputExitsTwoNamingTheFileAndWritesNothing) {
   // An output naming an input is refused.
   r = c.run(c.obj + " " + c.dmat + " " + c.tgf + " -o " + c.obj);
   EXPECT_NE(r.rc, 0);
+  // A relative-rotation pose with the wrong count, or not unit, names the file.
+  const int bones = static_cast<int>(c.H.BE.rows());
+  ASSERT_GT(bones, 0);
+  bbw::write_dmat(c.dir / "pose-short.dmat", Eigen::MatrixXd::Zero(4 * bones - 4, 1));
+  Eigen::MatrixXd scaled = Eigen::MatrixXd::Zero(bones, 4);
+  scaled.col(3).setConstant(2.0);
+  bbw::write_dmat(c.dir / "pose-scaled.dmat", scaled);
+  for (const char* name : {"pose-short.dmat", "pose-scaled.dmat"}) {
+    r = c.run(c.obj + " " + c.dmat + " " + c.tgf + " -o " + out + " --animation " + (c.dir / name));
+    EXPECT_EQ(r.rc, 2) << r.out;
+    EXPECT_NE(r.out.find(c.dir / name), std::string::npos) << r.out;
+    EXPECT_FALSE(gltf_test::fs::exists(out));
+  }
 }
 
 TEST(GltfCli, TetMeshExportsItsBoundaryWithTheMatchingWeights) {
