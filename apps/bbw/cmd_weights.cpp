@@ -165,6 +165,9 @@ int run_weights(const WeightsArgs& a) {
 
 int run_demo(const DemoArgs& a) {
   namespace fs = std::filesystem;
+  // The output folder is checked before solving, like every command's outputs.
+  if (fs::exists(a.out_dir) && !fs::is_directory(a.out_dir))
+    throw InvalidInput(a.out_dir + ": exists and is not a folder (demo writes a folder)");
   const Example ex = make_example(a.example);
   std::fprintf(stderr, "bbw demo: example '%s': %s\n", ex.name.c_str(), ex.description.c_str());
   const BoundaryConditions bc = boundary_conditions(ex.V, ex.T, ex.H);
@@ -173,7 +176,9 @@ int run_demo(const DemoArgs& a) {
   const BbwResult res = solve_with_progress(ex.V, ex.T, bc, opt);
   std::fprintf(stderr, "bbw demo: %s\n", res.brief_report().c_str());
   if (!res.ok()) return kNotConverged;
-  fs::create_directories(a.out_dir);
+  std::error_code ec;
+  fs::create_directories(a.out_dir, ec);
+  if (ec) throw InvalidInput(a.out_dir + ": cannot create the folder: " + ec.message());
   const std::string dir = a.out_dir + "/";
   Eigen::MatrixXd V3 = Eigen::MatrixXd::Zero(ex.V.rows(), 3);
   V3.leftCols(ex.V.cols()) = ex.V;

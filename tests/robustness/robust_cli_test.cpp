@@ -184,7 +184,8 @@ TEST_F(RobustCli, BenchFailsLikeWeights) {
 TEST_F(RobustCli, DemoIntoAFileIsNamed) {
   const std::string file = dir_.write("taken", "not a folder\n");
   const CliRun r = bbw("demo --example bar -o " + q(file));
-  EXPECT_EQ(r.code, 4) << r.describe();
+  EXPECT_EQ(r.code, 2) << r.describe();
+  EXPECT_NE(r.err.find("not a folder"), std::string::npos) << r.err;
   EXPECT_FALSE(r.signalled) << r.describe();
   EXPECT_NE(r.err.find(file), std::string::npos) << r.err;
   EXPECT_EQ(read_text(file), "not a folder\n");
