@@ -24,6 +24,11 @@ namespace bbw {
 double kkt_residual_coupled(const Eigen::SparseMatrix<double>& Q, const Eigen::MatrixXd& W,
                             const std::vector<char>& fixed) {
   const Eigen::MatrixXd G = Q * W;
+  // Rounding bound of each row of G (as in kkt_residual): taken off every term, twice since
+  // a term is a difference of two gradients.
+  Eigen::VectorXd e = Eigen::VectorXd::Zero(W.rows());
+  for (Eigen::Index j = 0; j < W.cols(); ++j)
+    e = e.cwiseMax(gradient_rounding(Q, W.col(j), Eigen::VectorXd()));
   double num = 0.0, den = 0.0;
   for (Eigen::Index i = 0; i < W.rows(); ++i) {
     if (fixed[i]) {
@@ -41,7 +46,7 @@ double kkt_residual_coupled(const Eigen::SparseMatrix<double>& Q, const Eigen::M
     mu = cnt ? mu / cnt : G.row(i).minCoeff();
     for (Eigen::Index j = 0; j < W.cols(); ++j) {
       const double d = G(i, j) - mu;  // = multiplier of w_ij >= 0
-      num = std::max(num, W(i, j) > 0.0 ? std::abs(d) : std::max(-d, 0.0));
+      num = std::max(num, (W(i, j) > 0.0 ? std::abs(d) : std::max(-d, 0.0)) - 2.0 * e[i]);
     }
   }
   return den > 0.0 ? num / den : num;

@@ -341,7 +341,7 @@ TEST(Bbw, WeightConstantOnEveryComponentIsCertified) {
     Eigen::VectorXi b(2);
     b << 24, per + 24;  // the centres
     const Eigen::MatrixXd bc = Eigen::MatrixXd::Identity(2, 2);
-    for (Normalize n : {Normalize::none, Normalize::divide}) {
+    for (Normalize n : {Normalize::none, Normalize::divide, Normalize::constraint}) {
       bbw::BbwOptions opt;
       opt.normalize = n;
       const bbw::BbwResult r = bbw::bbw(V, T, b, bc, opt);
