@@ -89,6 +89,13 @@ void refuse_overwrite(const std::string& out, const std::string& in) {
       throw Error(out + ": refusing to overwrite an input file");
 }
 
+void refuse_overwrite_inputs(std::initializer_list<std::string> outputs,
+                             std::initializer_list<std::string> inputs) {
+  for (const std::string& out : outputs)
+    if (!out.empty())
+      for (const std::string& in : inputs) refuse_overwrite(out, in);
+}
+
 std::string weight_name(const Handles& H, int j) {
   if (j < static_cast<int>(H.names.size()) && !H.names[j].empty()) return H.names[j];
   return "handle " + std::to_string(j);

@@ -2,6 +2,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <initializer_list>
 #include <nlohmann/json.hpp>
 #include <string>
 
@@ -79,6 +80,10 @@ void refuse_same_output(const std::string& a, const std::string& b);
 
 // Throws Error when `out` names the same file as `in`.
 void refuse_overwrite(const std::string& out, const std::string& in);
+// refuse_overwrite for each output against each input, in that order (empty names are
+// not outputs).
+void refuse_overwrite_inputs(std::initializer_list<std::string> outputs,
+                             std::initializer_list<std::string> inputs);
 
 // Names of the weight functions (from the handles, or "handle j").
 std::string weight_name(const Handles& H, int j);

@@ -95,12 +95,8 @@ nlohmann::json meshing_json(const MeshingReport& r) {
 }
 
 int run_mesh(const MeshArgs& a) {
-  refuse_overwrite(a.output, a.shape);
-  refuse_overwrite(a.output, a.handles);
-  if (!a.report.empty()) {
-    refuse_overwrite(a.report, a.shape);
-    refuse_overwrite(a.report, a.handles);
-  }
+  refuse_overwrite_inputs({a.output, a.report}, {a.shape, a.handles});
+  refuse_same_output(a.output, a.report);
   ProgressBar bar;
   MeshingOptions opt = a.meshing;
   opt.progress = bar.fn();

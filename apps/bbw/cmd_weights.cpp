@@ -63,6 +63,25 @@ BbwResult solve_with_progress(const Eigen::MatrixXd& V, const Eigen::MatrixXi& T
   return res;
 }
 
+// True (and says so) when the user's interrupt stopped the solve: output is not written.
+bool stopped_by_user(const BbwResult& res, const std::string& output) {
+  if (res.status != SolveStatus::cancelled || !interrupted()) return false;
+  std::fprintf(stderr, "bbw weights: interrupted; %s not written\n", output.c_str());
+  return true;
+}
+
+// Prints the solve's summary; false (and says why the output is not written) when the
+// solver did not certify the weights.
+bool certified(const BbwResult& res, const WeightsArgs& a) {
+  std::fprintf(stderr, "bbw weights: %s\n", res.brief_report().c_str());
+  if (res.ok()) return true;
+  std::fprintf(stderr,
+               "bbw weights: error: the solver did not certify the weights (status %s, KKT "
+               "%.3g > tol %.3g); %s not written\n",
+               to_string(res.status), res.kkt, a.options.tol, a.output.c_str());
+  return false;
+}
+
 }  // namespace
 
 // DOMAIN is a shape: mesh it, solve on the domain, write one row per vertex of the user's
@@ -88,10 +107,7 @@ static int run_weights_meshed(const WeightsArgs& a) {
   }
   if (!a.domain_out.empty()) write_domain(a.domain_out, D, rig.plane_z);
   const BbwResult res = solve_with_progress(D.V, D.T, rig.bc, a.options);
-  if (res.status == SolveStatus::cancelled && interrupted()) {
-    std::fprintf(stderr, "bbw weights: interrupted; %s not written\n", a.output.c_str());
-    return kInterrupted;
-  }
+  if (stopped_by_user(res, a.output)) return kInterrupted;
   // Convex combinations of weights in [0, 1]; the clamp only removes rounding (1e-16).
   const Eigen::MatrixXd W =
       rig.user_points.rows() > 0
@@ -105,14 +121,7 @@ static int run_weights_meshed(const WeightsArgs& a) {
         rig.user_points.rows() > 0 ? "the shape's vertices" : "the domain's vertices";
     write_file_atomic(a.report, j.dump(2) + "\n");
   }
-  std::fprintf(stderr, "bbw weights: %s\n", res.brief_report().c_str());
-  if (!res.ok()) {
-    std::fprintf(stderr,
-                 "bbw weights: error: the solver did not certify the weights (status %s, KKT "
-                 "%.3g > tol %.3g); %s not written\n",
-                 to_string(res.status), res.kkt, a.options.tol, a.output.c_str());
-    return kNotConverged;
-  }
+  if (!certified(res, a)) return kNotConverged;
   write_weights(a.output, W, a.binary);
   std::fprintf(
       stderr, "bbw weights: wrote %ld x %ld weights (%s)\n", static_cast<long>(W.rows()),
@@ -122,16 +131,7 @@ static int run_weights_meshed(const WeightsArgs& a) {
 }
 
 int run_weights(const WeightsArgs& a) {
-  refuse_overwrite(a.output, a.domain);
-  refuse_overwrite(a.output, a.handles);
-  if (!a.report.empty()) {
-    refuse_overwrite(a.report, a.domain);
-    refuse_overwrite(a.report, a.handles);
-  }
-  if (!a.domain_out.empty()) {
-    refuse_overwrite(a.domain_out, a.domain);
-    refuse_overwrite(a.domain_out, a.handles);
-  }
+  refuse_overwrite_inputs({a.output, a.report, a.domain_out}, {a.domain, a.handles});
   refuse_same_output(a.output, a.report);
   refuse_same_output(a.output, a.domain_out);
   refuse_same_output(a.report, a.domain_out);
@@ -144,21 +144,11 @@ int run_weights(const WeightsArgs& a) {
   const Rig rig = load_rig(a.domain, a.handles);
   const Domain& D = rig.file.domain;
   const BbwResult res = solve_with_progress(D.V, D.T, rig.bc, a.options);
-  if (res.status == SolveStatus::cancelled && interrupted()) {
-    std::fprintf(stderr, "bbw weights: interrupted; %s not written\n", a.output.c_str());
-    return kInterrupted;
-  }
+  if (stopped_by_user(res, a.output)) return kInterrupted;
   if (!a.report.empty())
     write_file_atomic(a.report,
                       report_json(D.V, D.T, rig.handles, rig.bc, a.options, res).dump(2) + "\n");
-  std::fprintf(stderr, "bbw weights: %s\n", res.brief_report().c_str());
-  if (!res.ok()) {
-    std::fprintf(stderr,
-                 "bbw weights: error: the solver did not certify the weights (status %s, KKT "
-                 "%.3g > tol %.3g); %s not written\n",
-                 to_string(res.status), res.kkt, a.options.tol, a.output.c_str());
-    return kNotConverged;
-  }
+  if (!certified(res, a)) return kNotConverged;
   write_weights(a.output, res.W, a.binary);
   return kOk;
 }

@@ -23,6 +23,20 @@
 
 namespace bbw::io {
 
+namespace {
+
+// from_chars takes no '+': drops one, but not one before another sign ("+-1", "++1").
+// False when the token cannot be a number: nothing left, or a sign after the '+'.
+bool strip_plus_sign(std::string_view& token) {
+  if (!token.empty() && token.front() == '+') {
+    token.remove_prefix(1);
+    if (!token.empty() && (token.front() == '-' || token.front() == '+')) return false;
+  }
+  return !token.empty();
+}
+
+}  // namespace
+
 std::string read_file(const std::string& path) {
   std::error_code ec;
   if (std::filesystem::is_directory(path, ec)) throw ParseError(path, 0, "is a directory");
@@ -51,13 +65,7 @@ std::string lower_extension(const std::string& path) {
 }
 
 NumberStatus parse_double(std::string_view token, double& value) {
-  if (!token.empty() && token.front() == '+') {
-    token.remove_prefix(1);
-    if (token.empty() || token.front() == '-' || token.front() == '+') {
-      return NumberStatus::not_a_number;
-    }
-  }
-  if (token.empty()) return NumberStatus::not_a_number;
+  if (!strip_plus_sign(token)) return NumberStatus::not_a_number;
   const char* first = token.data();
   const char* last = first + token.size();
   auto [ptr, ec] = std::from_chars(first, last, value);
@@ -78,13 +86,7 @@ NumberStatus parse_double(std::string_view token, double& value) {
 }
 
 NumberStatus parse_int(std::string_view token, long long& value) {
-  if (!token.empty() && token.front() == '+') {
-    token.remove_prefix(1);
-    if (token.empty() || token.front() == '-' || token.front() == '+') {
-      return NumberStatus::not_a_number;
-    }
-  }
-  if (token.empty()) return NumberStatus::not_a_number;
+  if (!strip_plus_sign(token)) return NumberStatus::not_a_number;
   const char* first = token.data();
   const char* last = first + token.size();
   auto [ptr, ec] = std::from_chars(first, last, value);

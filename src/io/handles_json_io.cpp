@@ -14,6 +14,7 @@
 #include "bbw/error.hpp"
 #include "bbw/io.hpp"
 #include "io/io_util.hpp"
+#include "io/json_util.hpp"
 #include "io/readers_text.hpp"
 
 namespace bbw {
@@ -429,23 +430,6 @@ class JsonHandlesReader {
   std::map<std::string, int> point_names_;  // -1: ambiguous
 };
 
-// nlohmann reports "parse error at line L, column C: reason"; keep the reason and column.
-std::string json_reason(const json::parse_error& e) {
-  std::string what = e.what();
-  const std::string marker = "parse error at line ";
-  const std::size_t at = what.find(marker);
-  if (at != std::string::npos) {
-    const std::size_t column = what.find("column ", at);
-    const std::size_t colon = what.find(": ", at);
-    if (column != std::string::npos && colon != std::string::npos && column < colon) {
-      return "invalid JSON at " + what.substr(column, colon - column) + ": " +
-             what.substr(colon + 2);
-    }
-  }
-  const std::size_t bracket = what.find("] ");
-  return "invalid JSON: " + (bracket == std::string::npos ? what : what.substr(bracket + 2));
-}
-
 }  // namespace
 
 Handles read_handles_json(const std::string& path) {
@@ -453,23 +437,7 @@ Handles read_handles_json(const std::string& path) {
 }
 
 Handles io::read_handles_json(const std::string& path, std::string_view text) {
-  json root;
-  try {
-    root = json::parse(text, nullptr, /*allow_exceptions=*/true, /*ignore_comments=*/true);
-  } catch (const json::parse_error& e) {
-    // e.byte is 1-based; count the newlines before it.
-    const std::size_t end = std::min<std::size_t>(e.byte > 0 ? e.byte - 1 : 0, text.size());
-    const long line = 1 + static_cast<long>(std::count(
-                              text.begin(), text.begin() + static_cast<std::ptrdiff_t>(end), '\n'));
-    throw ParseError(path, line, json_reason(e));
-  } catch (const json::exception& e) {
-    // E.g. "number overflow parsing '1e999'": no position is reported.
-    const std::string what = e.what();
-    const std::size_t bracket = what.find("] ");
-    throw ParseError(
-        path, 0,
-        "invalid JSON: " + (bracket == std::string::npos ? what : what.substr(bracket + 2)));
-  }
+  const json root = io::parse_json(path, text);
   Handles H;
   try {
     H = JsonHandlesReader(path).read(root);

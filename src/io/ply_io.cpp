@@ -6,6 +6,7 @@
 #include <cstring>
 #include <optional>
 #include <string>
+#include <type_traits>
 #include <vector>
 
 #include "bbw/error.hpp"
@@ -79,56 +80,9 @@ class BinaryReader {
   void skip(std::size_t n) { pos_ += n; }
 
   // Callers check can_read(size_of(t)) first.
-  double read_double(PlyType t) {
-    unsigned char b[8];
-    const std::size_t n = size_of(t);
-    std::memcpy(b, data_.data() + pos_, n);
-    pos_ += n;
-    if (swap_) reverse_bytes(b, n);
-    switch (t) {
-      case PlyType::i8:
-        return static_cast<double>(static_cast<std::int8_t>(b[0]));
-      case PlyType::u8:
-        return static_cast<double>(b[0]);
-      case PlyType::i16:
-        return static_cast<double>(load<std::int16_t>(b));
-      case PlyType::u16:
-        return static_cast<double>(load<std::uint16_t>(b));
-      case PlyType::i32:
-        return static_cast<double>(load<std::int32_t>(b));
-      case PlyType::u32:
-        return static_cast<double>(load<std::uint32_t>(b));
-      case PlyType::f32:
-        return static_cast<double>(load<float>(b));
-      case PlyType::f64:
-        return load<double>(b);
-    }
-    return 0.0;
-  }
+  double read_double(PlyType t) { return read<double>(t); }
   // Integer types only (the header check guarantees it).
-  long long read_int(PlyType t) {
-    unsigned char b[8];
-    const std::size_t n = size_of(t);
-    std::memcpy(b, data_.data() + pos_, n);
-    pos_ += n;
-    if (swap_) reverse_bytes(b, n);
-    switch (t) {
-      case PlyType::i8:
-        return static_cast<std::int8_t>(b[0]);
-      case PlyType::u8:
-        return b[0];
-      case PlyType::i16:
-        return load<std::int16_t>(b);
-      case PlyType::u16:
-        return load<std::uint16_t>(b);
-      case PlyType::i32:
-        return load<std::int32_t>(b);
-      case PlyType::u32:
-        return load<std::uint32_t>(b);
-      default:
-        return 0;
-    }
-  }
+  long long read_int(PlyType t) { return read<long long>(t); }
 
  private:
   template <class T>
@@ -137,6 +91,37 @@ class BinaryReader {
     std::memcpy(&v, b, sizeof v);
     return v;
   }
+  // The next value of type t, converted to T.
+  template <class T>
+  T read(PlyType t) {
+    unsigned char b[8];
+    const std::size_t n = size_of(t);
+    std::memcpy(b, data_.data() + pos_, n);
+    pos_ += n;
+    if (swap_) reverse_bytes(b, n);
+    if constexpr (std::is_integral_v<T>)
+      if (!is_integer(t)) return 0;  // not reached: counts and indices are integer types
+    switch (t) {
+      case PlyType::i8:
+        return static_cast<T>(static_cast<std::int8_t>(b[0]));
+      case PlyType::u8:
+        return static_cast<T>(b[0]);
+      case PlyType::i16:
+        return static_cast<T>(load<std::int16_t>(b));
+      case PlyType::u16:
+        return static_cast<T>(load<std::uint16_t>(b));
+      case PlyType::i32:
+        return static_cast<T>(load<std::int32_t>(b));
+      case PlyType::u32:
+        return static_cast<T>(load<std::uint32_t>(b));
+      case PlyType::f32:
+        return static_cast<T>(load<float>(b));
+      case PlyType::f64:
+        return static_cast<T>(load<double>(b));
+    }
+    return 0;
+  }
+
   std::string_view data_;
   bool swap_;
   std::size_t pos_ = 0;

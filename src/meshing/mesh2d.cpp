@@ -13,6 +13,7 @@
 #include "bbw/error.hpp"
 #include "bbw/meshing.hpp"
 #include "copyleft/cdt2/cdt2.hpp"
+#include "meshing/segment_distance.hpp"
 
 namespace bbw {
 namespace {
@@ -32,20 +33,13 @@ std::string fmt_point(P2 p) {
   return buf;
 }
 
-double seg_dist(P2 p, P2 a, P2 b) {
-  const double dx = b.x - a.x, dy = b.y - a.y, l2 = dx * dx + dy * dy;
-  double t = l2 > 0 ? ((p.x - a.x) * dx + (p.y - a.y) * dy) / l2 : 0.0;
-  t = std::clamp(t, 0.0, 1.0);
-  return std::hypot(p.x - a.x - t * dx, p.y - a.y - t * dy);
-}
-
 enum class Where { inside, outside, on };
 
 // Even-odd position of p among closed edges; "on" within tol of an edge.
 Where locate(P2 p, const std::vector<Edge>& E, double tol) {
   bool in = false;
   for (const Edge& e : E) {
-    if (seg_dist(p, e.a, e.b) <= tol) return Where::on;
+    if (detail::segment_distance(p, e.a, e.b) <= tol) return Where::on;
     if ((e.a.y > p.y) != (e.b.y > p.y)) {
       const double x = e.a.x + (p.y - e.a.y) / (e.b.y - e.a.y) * (e.b.x - e.a.x);
       if (x > p.x) in = !in;
@@ -213,7 +207,7 @@ MeshedDomain mesh_shape_2d(const Shape2D& shape, const Handles& Hin, const Meshi
       const P2 h = hc(static_cast<int>(i));
       for (size_t k = 0; k < L.size(); ++k) {
         const P2 a = L[k], b = L[(k + 1) % L.size()];
-        if (seg_dist(h, a, b) > tol) continue;
+        if (detail::segment_distance(h, a, b) > tol) continue;
         if (std::hypot(h.x - a.x, h.y - a.y) <= tol) {
           if (a.x != h.x || a.y != h.y) L[k] = h, ++snapped;
         } else if (std::hypot(h.x - b.x, h.y - b.y) > tol) {

@@ -15,6 +15,7 @@
 
 #include "bbw/error.hpp"
 #include "bbw/meshing.hpp"
+#include "meshing/segment_distance.hpp"
 
 // Static linkage keeps stb's symbols private to this file.
 #define STB_IMAGE_STATIC
@@ -97,20 +98,13 @@ std::vector<std::vector<Pt>> trace(const std::vector<char>& mask, int w, int h) 
   return loops;
 }
 
-double seg_dist(Pt p, Pt a, Pt b) {
-  const double dx = b.x - a.x, dy = b.y - a.y, l2 = dx * dx + dy * dy;
-  double t = l2 > 0 ? ((p.x - a.x) * dx + (p.y - a.y) * dy) / l2 : 0.0;
-  t = std::clamp(t, 0.0, 1.0);
-  return std::hypot(p.x - a.x - t * dx, p.y - a.y - t * dy);
-}
-
 // The point of L strictly between a and b (cyclically) farthest from segment a-b.
 int farthest(const std::vector<Pt>& L, int a, int b, double* d) {
   const int n = static_cast<int>(L.size());
   int best = -1;
   *d = -1;
   for (int k = (a + 1) % n; k != b; k = (k + 1) % n) {
-    const double e = seg_dist(L[k], L[a], L[b]);
+    const double e = detail::segment_distance(L[k], L[a], L[b]);
     if (e > *d) *d = e, best = k;
   }
   return best;

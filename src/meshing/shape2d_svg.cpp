@@ -14,6 +14,7 @@
 
 #include "bbw/error.hpp"
 #include "bbw/meshing.hpp"
+#include "meshing/segment_distance.hpp"
 
 namespace bbw {
 namespace {
@@ -331,15 +332,8 @@ class SvgReader {
   // Cubic Bezier in document space: subdivide until both inner control points lie within
   // tol of the chord (the curve is in their convex hull, so it is within tol too).
   void cubic(std::vector<Vec2>& out, Vec2 p0, Vec2 p1, Vec2 p2, Vec2 p3, int depth) const {
-    auto dist = [](Vec2 p, Vec2 a, Vec2 b) {
-      const Vec2 ab = b - a, ap = p - a;
-      const double l2 = ab.x * ab.x + ab.y * ab.y;
-      double t = l2 > 0 ? (ap.x * ab.x + ap.y * ab.y) / l2 : 0.0;
-      t = std::clamp(t, 0.0, 1.0);
-      const Vec2 d = ap - t * ab;
-      return std::hypot(d.x, d.y);
-    };
-    if (depth >= 24 || std::max(dist(p1, p0, p3), dist(p2, p0, p3)) <= tol_) {
+    if (depth >= 24 || std::max(detail::segment_distance(p1, p0, p3),
+                                detail::segment_distance(p2, p0, p3)) <= tol_) {
       out.push_back(p3);
       return;
     }

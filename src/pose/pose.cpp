@@ -11,6 +11,7 @@
 #include "bbw/error.hpp"
 #include "bbw/io.hpp"
 #include "io/io_util.hpp"
+#include "io/json_util.hpp"
 
 namespace bbw {
 
@@ -407,18 +408,7 @@ class PoseReader {
 }  // namespace
 
 Pose read_pose(const std::string& path, const Handles& H) {
-  const std::string text = io::read_file(path);
-  json root;
-  try {
-    root = json::parse(text, nullptr, /*allow_exceptions=*/true, /*ignore_comments=*/true);
-  } catch (const json::parse_error& e) {
-    const std::size_t end = std::min<std::size_t>(e.byte > 0 ? e.byte - 1 : 0, text.size());
-    const long line = 1 + static_cast<long>(std::count(
-                              text.begin(), text.begin() + static_cast<std::ptrdiff_t>(end), '\n'));
-    throw ParseError(path, line, "invalid JSON");
-  } catch (const json::exception& e) {
-    throw ParseError(path, 0, "invalid JSON");
-  }
+  const json root = io::parse_json(path, io::read_file(path));
   try {
     return PoseReader(path, H).read(root);
   } catch (const json::exception& e) {

@@ -82,6 +82,46 @@ void check_inputs(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F, const Eige
   if (!V.allFinite()) throw InvalidInput("render_scalar: V has non-finite coordinates");
 }
 
+// Where a mesh lands in a square tile of size pixels, ss samples per pixel along each
+// axis: view-space positions and the map fitting the referenced vertices' bounding box
+// into the tile, keeping the aspect ratio, with a margin on every side.
+struct Framing {
+  Eigen::MatrixXd P;  // view space, #V by 3: 2D as is (z = 0), 3D turned into the fixed view
+  Eigen::Vector2d centre = Eigen::Vector2d::Zero();
+  double half = 0.0;   // half the samples per side
+  double scale = 1.0;  // samples per view-space unit
+
+  // Sample space: x right, y down, one unit per sample; z is view-space depth.
+  Eigen::Vector3d to_sample(Eigen::Index v) const {
+    return Eigen::Vector3d(half + (P(v, 0) - centre.x()) * scale,
+                           half - (P(v, 1) - centre.y()) * scale, P(v, 2));
+  }
+};
+
+Framing frame_mesh(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F, int size, int ss) {
+  Framing frame;
+  frame.P = Eigen::MatrixXd::Zero(V.rows(), 3);
+  if (V.cols() == 3)
+    frame.P = V * view_rotation().transpose();
+  else
+    frame.P.leftCols(2) = V;
+  Eigen::Vector2d lo = Eigen::Vector2d::Constant(std::numeric_limits<double>::infinity());
+  Eigen::Vector2d hi = -lo;
+  for (Eigen::Index f = 0; f < F.rows(); ++f)
+    for (int k = 0; k < 3; ++k) {
+      lo = lo.cwiseMin(frame.P.row(F(f, k)).head<2>().transpose());
+      hi = hi.cwiseMax(frame.P.row(F(f, k)).head<2>().transpose());
+    }
+  if (F.rows() == 0) return frame;  // nothing to fit
+  const int n = size * ss;
+  const double margin = std::max(1.0, kMarginFraction * size) * ss;
+  const double extent = (hi - lo).maxCoeff();
+  frame.scale = extent > 0 ? std::max(1.0, n - 2.0 * margin) / extent : 1.0;
+  frame.centre = 0.5 * (lo + hi);
+  frame.half = 0.5 * n;
+  return frame;
+}
+
 Image blank_image(int width, int height) {
   Image image;
   image.width = width;
@@ -165,33 +205,10 @@ Image render_scalar(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F, const Ei
   const bool is_3d = V.cols() == 3;
   const int ss = supersampling(size);
   const int n = size * ss;  // samples per side
-
-  // View-space positions: 2D as is (z = 0), 3D rotated into the fixed view.
-  Eigen::MatrixXd P = Eigen::MatrixXd::Zero(V.rows(), 3);
-  if (is_3d)
-    P = V * view_rotation().transpose();
-  else
-    P.leftCols(2) = V;
-
-  // Fit the referenced vertices' bounding box into the tile, keeping the aspect ratio.
-  Eigen::Vector2d lo = Eigen::Vector2d::Constant(std::numeric_limits<double>::infinity());
-  Eigen::Vector2d hi = -lo;
-  for (Eigen::Index f = 0; f < F.rows(); ++f)
-    for (int k = 0; k < 3; ++k) {
-      lo = lo.cwiseMin(P.row(F(f, k)).head<2>().transpose());
-      hi = hi.cwiseMax(P.row(F(f, k)).head<2>().transpose());
-    }
+  const Framing frame = frame_mesh(V, F, size, ss);
+  const Eigen::MatrixXd& P = frame.P;
   Image image = blank_image(size, size);
   if (F.rows() == 0) return image;
-  const double margin = std::max(1.0, kMarginFraction * size) * ss;
-  const double extent = (hi - lo).maxCoeff();
-  const double scale = extent > 0 ? std::max(1.0, n - 2.0 * margin) / extent : 1.0;
-  const Eigen::Vector2d centre = 0.5 * (lo + hi);
-  // Sample space: x right, y down, one unit per sample.
-  auto to_sample = [&](Eigen::Index v) {
-    return Eigen::Vector3d(0.5 * n + (P(v, 0) - centre.x()) * scale,
-                           0.5 * n - (P(v, 1) - centre.y()) * scale, P(v, 2));
-  };
 
   // Smooth shading normals per face corner (view space): the area-weighted normals of the
   // faces around the corner's vertex that meet this face at less than the crease angle, so
@@ -228,7 +245,7 @@ Image render_scalar(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F, const Ei
 
   for (Eigen::Index f = 0; f < F.rows(); ++f) {
     const int ia = F(f, 0), ib = F(f, 1), ic = F(f, 2);
-    const Eigen::Vector3d a = to_sample(ia), b = to_sample(ib), c = to_sample(ic);
+    const Eigen::Vector3d a = frame.to_sample(ia), b = frame.to_sample(ib), c = frame.to_sample(ic);
     const double area2 = (b.x() - a.x()) * (c.y() - a.y()) - (b.y() - a.y()) * (c.x() - a.x());
     if (!(std::abs(area2) > 1e-12)) continue;  // edge-on or degenerate: covers no samples
 
@@ -311,29 +328,11 @@ Image render_scalar(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F, const Ei
 
 Image render_wireframe(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F, int size) {
   check_inputs(V, F, Eigen::VectorXd::Zero(V.rows()), size);
-  // The same framing as render_scalar (bounding box of the referenced vertices, margin).
-  Eigen::MatrixXd P = Eigen::MatrixXd::Zero(V.rows(), 3);
-  if (V.cols() == 3)
-    P = V * view_rotation().transpose();
-  else
-    P.leftCols(2) = V;
-  Eigen::Vector2d lo = Eigen::Vector2d::Constant(std::numeric_limits<double>::infinity());
-  Eigen::Vector2d hi = -lo;
-  for (Eigen::Index f = 0; f < F.rows(); ++f)
-    for (int k = 0; k < 3; ++k) {
-      lo = lo.cwiseMin(P.row(F(f, k)).head<2>().transpose());
-      hi = hi.cwiseMax(P.row(F(f, k)).head<2>().transpose());
-    }
+  // The same framing as render_scalar, at one sample per pixel.
+  const Framing frame = frame_mesh(V, F, size, 1);
   Image image = blank_image(size, size);
   if (F.rows() == 0) return image;
-  const double margin = std::max(1.0, kMarginFraction * size);
-  const double extent = (hi - lo).maxCoeff();
-  const double scale = extent > 0 ? std::max(1.0, size - 2.0 * margin) / extent : 1.0;
-  const Eigen::Vector2d centre = 0.5 * (lo + hi);
-  auto to_pixel = [&](Eigen::Index v) {
-    return Eigen::Vector2d(0.5 * size + (P(v, 0) - centre.x()) * scale,
-                           0.5 * size - (P(v, 1) - centre.y()) * scale);
-  };
+  auto to_pixel = [&](Eigen::Index v) -> Eigen::Vector2d { return frame.to_sample(v).head<2>(); };
   const std::uint8_t fill[3] = {225, 225, 225}, ink[3] = {40, 40, 40};
   for (Eigen::Index f = 0; f < F.rows(); ++f) {
     const Eigen::Vector2d a = to_pixel(F(f, 0)), b = to_pixel(F(f, 1)), c = to_pixel(F(f, 2));

@@ -105,6 +105,14 @@ TEST_F(CliMesh, HandleOutsideExitsTwoNamingItAndWritesNothing) {
 }
 
 // The arm of the libigl tutorial: one command from the surface and its skeleton.
+TEST_F(CliMesh, MeshRefusesOneFileForTwoOutputs) {
+  const CliRun r = run_bbw("mesh " + p("box.obj") + " " + p("box.tgf") + " -o " + p("d.mesh") +
+                               " --report " + p("d.mesh"),
+                           dir_);
+  EXPECT_EQ(r.code, 2) << r.err;
+  EXPECT_FALSE(fs::exists(p("d.mesh")));
+}
+
 TEST(HeavyMesh3dCli, ArmWeightsInOneCommand) {
   const std::string data = BBW_SHARED_DATA;
   if (!fs::exists(data + "/rigs/arm.obj")) GTEST_SKIP() << "no shared data at " << data;

@@ -3,13 +3,11 @@
 // domain (holes empty, nothing outside), handles as vertices, bones and embedded outlines
 // covered by edges; errors for handles outside, bones leaving, untouched components.
 #include <gtest/gtest.h>
-#include <unistd.h>
 
 #include <algorithm>
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
-#include <fstream>
 #include <map>
 #include <string>
 
@@ -18,25 +16,15 @@
 #include "bbw/meshing.hpp"
 #include "bbw/render.hpp"
 #include "bbw/weights.hpp"
+#include "meshing/shape_fixtures.hpp"
 
 namespace {
 
 namespace fs = std::filesystem;
 constexpr double kPi = 3.14159265358979323846;
 
-fs::path temp_dir() {
-  const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-  fs::path d = fs::temp_directory_path() /
-               (std::string("bbw_mesh2d_") + info->name() + "_" + std::to_string(::getpid()));
-  fs::create_directories(d);
-  return d;
-}
-
-std::string write_text(const std::string& name, const std::string& text) {
-  const fs::path p = temp_dir() / name;
-  std::ofstream(p) << text;
-  return p.string();
-}
+using bbw::test2d::temp_dir;
+using bbw::test2d::write_text;
 
 // Handles from explicit lists; C gets a z = 0 column, as a 2D rig read from a file has.
 bbw::Handles make_handles(const std::vector<Eigen::Vector2d>& pts, const std::vector<int>& P,

@@ -4,11 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
-#include <filesystem>
-#include <fstream>
 #include <string>
-
-#include <unistd.h>
 
 #include <algorithm>
 #include <set>
@@ -17,6 +13,7 @@
 #include "bbw/io.hpp"
 #include "bbw/meshing.hpp"
 #include "bbw/render.hpp"
+#include "meshing/shape_fixtures.hpp"
 
 // bbw::write_png writes RGB only; RGBA test images use a private copy of stb's writer.
 #define STB_IMAGE_WRITE_STATIC
@@ -31,22 +28,10 @@
 
 namespace {
 
-namespace fs = std::filesystem;
 constexpr double kPi = 3.14159265358979323846;
 
-fs::path temp_dir() {
-  const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-  fs::path d = fs::temp_directory_path() /
-               (std::string("bbw_shape2d_") + info->name() + "_" + std::to_string(::getpid()));
-  fs::create_directories(d);
-  return d;
-}
-
-std::string write_text(const std::string& name, const std::string& text) {
-  const fs::path p = temp_dir() / name;
-  std::ofstream(p) << text;
-  return p.string();
-}
+using bbw::test2d::temp_dir;
+using bbw::test2d::write_text;
 
 std::string svg(const std::string& body) {
   return "<?xml version=\"1.0\"?>\n<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"200\" "

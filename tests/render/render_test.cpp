@@ -16,6 +16,8 @@
 #include "bbw/render.hpp"
 #include "render/font.hpp"
 
+// RenderPng decodes write_png's output with this file's own copy of stb_image: the library
+// exposes no pixel reader, and a decoder apart from the writer is the point of the check.
 #define STB_IMAGE_STATIC
 #define STB_IMAGE_IMPLEMENTATION
 #pragma GCC diagnostic push
