@@ -10,16 +10,29 @@
 #include <type_traits>
 #include <utility>
 
+#include <thread>
+#include <vector>
+
 #include "bbw/error.hpp"
+#include "pose/skinning_kernels.hpp"
 #include "qp/parallel.hpp"
 
-#if defined(__SSE2__)
+// x86-64 with GCC or Clang: AVX2 + FMA kernels for float, compiled for that target function
+// by function (the build stays portable) and chosen at run time by CPU detection.
+#if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
+#define BBW_SKIN_AVX2 1
+#else
+#define BBW_SKIN_AVX2 0
+#endif
+
+#if defined(__SSE2__) || BBW_SKIN_AVX2
 #include <immintrin.h>
 #endif
 
-// Every vector-typed function below is internal (anonymous namespace), so the ABI note
-// GCC gives for 32-byte vectors without AVX does not apply.
-#if defined(__GNUC__) && !defined(__clang__)
+// Every vector-typed function below is internal (anonymous namespace), so the ABI warning
+// GCC and Clang give for 32-byte vectors returned without AVX does not apply. (GCC's note on
+// passing them, which this pragma does not silence, is avoided by passing them by reference.)
+#if defined(__GNUC__)
 #pragma GCC diagnostic ignored "-Wpsabi"
 #endif
 
@@ -30,15 +43,25 @@ namespace {
 constexpr Eigen::Index kBlock = 8192;  // vertices per task: large enough to amortise, small
                                        // enough to balance two or more workers
 
+// Contiguous blocks of kBlock vertices handed out in order, so each worker streams long runs
+// of memory; the calling thread is one of the workers (one thread fewer to start per call).
+// A block boundary shares at most one cache line of U between two workers.
 template <class F>
 void for_blocks(Eigen::Index n, int threads, F&& f) {
   const Eigen::Index blocks = (n + kBlock - 1) / kBlock;
   const int workers = static_cast<int>(
       std::min<Eigen::Index>(detail::resolve_threads(threads), std::max<Eigen::Index>(blocks, 1)));
-  detail::parallel_for(static_cast<int>(blocks), workers, [&](int b, int) {
-    const Eigen::Index v0 = b * kBlock;
-    f(v0, std::min(n, v0 + kBlock));
-  });
+  std::atomic<Eigen::Index> next{0};
+  auto work = [&] {
+    for (Eigen::Index b = next++; b < blocks; b = next++) {
+      const Eigen::Index v0 = b * kBlock;
+      f(v0, std::min(n, v0 + kBlock));
+    }
+  };
+  std::vector<std::thread> pool;
+  for (int t = 1; t < workers; ++t) pool.emplace_back(work);
+  work();
+  for (auto& t : pool) t.join();
 }
 
 void check_sizes(Eigen::Index rows, Eigen::Index dim, Eigen::Index influence_rows, int num_handles,
@@ -159,7 +182,8 @@ inline v4<float> vsqrt(v4<float> a) {
   return a;
 #endif
 }
-inline v4<double> vsqrt(v4<double> a) {
+inline v4<double> vsqrt(const v4<double>& x) {
+  v4<double> a = x;
 #if defined(__AVX__)
   return reinterpret_cast<v4<double>>(_mm256_sqrt_pd(reinterpret_cast<__m256d>(a)));
 #elif defined(__SSE2__)
@@ -187,7 +211,7 @@ inline void transpose4(v4<S>& r0, v4<S>& r1, v4<S>& r2, v4<S>& r3) {
 // w with its sign flipped in the lanes where d < 0 (d = -0 counts as >= 0, as in the
 // reference: the sign only matters for exactly antipodal handles, never on a real rig).
 template <class S>
-inline v4<S> flip_where_negative(v4<S> w, v4<S> d) {
+inline v4<S> flip_where_negative(const v4<S>& w, const v4<S>& d) {
   typedef std::conditional_t<sizeof(S) == 4, std::int32_t, std::int64_t> I;
   typedef I iv __attribute__((vector_size(sizeof(v4<S>))));
   const iv neg = reinterpret_cast<iv>(d < splat<S>(S(0)));
@@ -329,36 +353,415 @@ void skin_range(bool dual, const v4<S>* table, const S* V, S* U, Eigen::Index v0
   }
 }
 
+#if BBW_SKIN_AVX2
+// ---------------------------------------------------------------------------------------
+// AVX2 + FMA kernels (float). Tables padded to whole registers and aligned, so one load
+// fetches two columns of an affine matrix or a whole dual quaternion.
+
+#define BBW_AVX2 __attribute__((target("avx2,fma")))
+#define BBW_AVX2_INLINE __attribute__((target("avx2,fma"), always_inline)) inline
+#define BBW_AVX2_LAMBDA __attribute__((target("avx2,fma"), always_inline))
+
+struct alignas(64) Affine16 {
+  float c[16];  // columns 0..3 (x y z 0) as in affine_table
+};
+struct alignas(32) Dual8 {
+  float q[8];  // q0 (w x y z), qe (w x y z) as in dual_quaternion_table
+};
+
+// LBS of one vertex: the blended matrix's columns in two registers, [c0 | c1] and [c2 | c3],
+// applied as [c0 | c1] * [x.. | y..] + [c2 | c3] * [z.. | 1..] and the halves added. Lanes
+// 0..Dim-1 of the result are the position, lane 3 is 0.
+template <int Dim, int K, bool Wide = false>
+BBW_AVX2_INLINE __m128 lbs_vertex_avx2(const Affine16* M, const std::uint16_t* j, const float* w,
+                                       int kk, const float* x) {
+  const __m256 ones_hi = _mm256_setr_ps(0, 0, 0, 0, 1, 1, 1, 1);
+  // Byte offsets, so that both loads of a handle address base + offset (no extra add).
+  const char* base = reinterpret_cast<const char*>(M);
+  auto col = [base](size_t offset) BBW_AVX2_LAMBDA {
+    return _mm256_load_ps(reinterpret_cast<const float*>(base + offset));
+  };
+  __m256 a01 = _mm256_setzero_ps(), a23 = a01;
+  if constexpr (K > 0 && K % 4 == 0) {
+    // 4 weights in one load, spread by lane permutations (the loads are the bottleneck).
+    for (int g = 0; g < K; g += 4) {
+      const __m256 w4 = _mm256_castps128_ps256(_mm_loadu_ps(w + g));
+      for (int s = 0; s < 4; ++s) {
+        const __m256 ws = _mm256_permutevar8x32_ps(w4, _mm256_set1_epi32(s));
+        const size_t o = size_t(j[g + s]) << 6;
+        a01 = _mm256_fmadd_ps(ws, col(o), a01);
+        a23 = _mm256_fmadd_ps(ws, col(o + 32), a23);
+      }
+    }
+  } else {
+    for (int s = 0; s < kk; ++s) {
+      const __m256 ws = _mm256_broadcast_ss(w + s);
+      const size_t o = size_t(j[s]) << 6;
+      a01 = _mm256_fmadd_ps(ws, col(o), a01);
+      a23 = _mm256_fmadd_ps(ws, col(o + 32), a23);
+    }
+  }
+  __m256 xy, z1 = ones_hi;
+  if constexpr (Wide) {  // x[Dim] may be read: one load, two lane permutations
+    const __m256 p = _mm256_castps128_ps256(_mm_loadu_ps(x));
+    xy = _mm256_permutevar8x32_ps(p, _mm256_setr_epi32(0, 0, 0, 0, 1, 1, 1, 1));
+    if constexpr (Dim == 3)
+      z1 = _mm256_blend_ps(_mm256_permutevar8x32_ps(p, _mm256_set1_epi32(2)), ones_hi, 0xF0);
+  } else {
+    xy = _mm256_blend_ps(_mm256_broadcast_ss(x), _mm256_broadcast_ss(x + 1), 0xF0);
+    if constexpr (Dim == 3) z1 = _mm256_blend_ps(_mm256_broadcast_ss(x + 2), ones_hi, 0xF0);
+  }
+  const __m256 r = _mm256_fmadd_ps(a23, z1, _mm256_mul_ps(a01, xy));
+  return _mm_add_ps(_mm256_castps256_ps128(r), _mm256_extractf128_ps(r, 1));
+}
+
+// LBS over [v0, v1), one vertex per step. In 3D every vertex but the last stores 4 floats,
+// the 4th being overwritten by the next vertex; the last stores exactly its 3 (the next
+// block may belong to another thread, or be past the end).
+template <int Dim, int K>
+BBW_AVX2 void lbs_avx2(const Affine16* M, const float* V, const std::uint16_t* J, const float* W,
+                       int k, float* U, Eigen::Index v0, Eigen::Index v1) {
+  const int kk = K > 0 ? K : k;
+  for (Eigen::Index v = v0; v + 1 < v1; ++v) {
+    const __m128 y = lbs_vertex_avx2<Dim, K, true>(M, J + v * kk, W + v * kk, kk, V + Dim * v);
+    if constexpr (Dim == 3)
+      _mm_storeu_ps(U + Dim * v, y);
+    else
+      _mm_storel_epi64(reinterpret_cast<__m128i*>(U + Dim * v), _mm_castps_si128(y));
+  }
+  const Eigen::Index v = v1 - 1;
+  const __m128 y = lbs_vertex_avx2<Dim, K>(M, J + v * kk, W + v * kk, kk, V + Dim * v);
+  _mm_storel_epi64(reinterpret_cast<__m128i*>(U + Dim * v), _mm_castps_si128(y));
+  if constexpr (Dim == 3) _mm_store_ss(U + Dim * v + 2, _mm_movehl_ps(y, y));
+}
+
+// The first slot of the largest weight (as dqs_blend picks it), without branches. With a NaN
+// weight the slot is still in range.
+template <int K>
+BBW_AVX2_INLINE int pivot_slot_avx2(const float* w, int kk) {
+  if constexpr (K == 4) {
+    const __m128 w4 = _mm_loadu_ps(w);
+    __m128 mx = _mm_max_ps(w4, _mm_shuffle_ps(w4, w4, _MM_SHUFFLE(2, 3, 0, 1)));
+    mx = _mm_max_ps(mx, _mm_shuffle_ps(mx, mx, _MM_SHUFFLE(1, 0, 3, 2)));
+    return __builtin_ctz(_mm_movemask_ps(_mm_cmpeq_ps(w4, mx)) | 0x10) & 3;
+  } else if constexpr (K == 8) {
+    const __m256 w8 = _mm256_loadu_ps(w);
+    __m256 mx = _mm256_max_ps(w8, _mm256_permute_ps(w8, _MM_SHUFFLE(2, 3, 0, 1)));
+    mx = _mm256_max_ps(mx, _mm256_permute_ps(mx, _MM_SHUFFLE(1, 0, 3, 2)));
+    mx = _mm256_max_ps(mx, _mm256_permute2f128_ps(mx, mx, 0x01));
+    return __builtin_ctz(_mm256_movemask_ps(_mm256_cmp_ps(w8, mx, _CMP_EQ_OQ)) | 0x100) & 7;
+  } else {
+    int pivot = 0;
+    float wp = w[0];
+    for (int s = 1; s < kk; ++s) {
+      const bool g = w[s] > wp;
+      pivot = g ? s : pivot;
+      wp = g ? w[s] : wp;
+    }
+    return pivot;
+  }
+}
+
+// As dqs_blend_avx2, with the signs looked up: row = S + pivot handle * m, S[a * m + b] being
+// handle b's dual quaternion with the sign it takes when handle a is the pivot
+// (signed_table), so a slot costs one broadcast and one FMA.
+BBW_AVX2_INLINE __m256 dqs_blend_signed_avx2(const Dual8* row, const std::uint16_t* j,
+                                             const float* w, int kk) {
+  __m256 b = _mm256_mul_ps(_mm256_broadcast_ss(w), _mm256_load_ps(row[j[0]].q));
+  for (int s = 1; s < kk; ++s)
+    b = _mm256_fmadd_ps(_mm256_broadcast_ss(w + s), _mm256_load_ps(row[j[s]].q), b);
+  return b;
+}
+
+// The blended dual quaternion [b0 | be] of one vertex, signs aligned as in dqs_blend: the
+// pivot is the first of the largest weights; per group of 4 slots the 4 dot products with
+// the pivot's q0 are one transpose and three adds, summed in the same order as dqs_blend.
+template <int K>
+BBW_AVX2_INLINE __m256 dqs_blend_avx2(const Dual8* Q, const std::uint16_t* j, const float* w,
+                                      int kk) {
+  const __m128 qp = _mm_load_ps(Q[j[pivot_slot_avx2<K>(w, kk)]].q);
+  const __m128 sign = _mm_set1_ps(-0.0f), zero = _mm_setzero_ps();
+  __m256 b = _mm256_setzero_ps();
+  int g = 0;
+  for (; g + 4 <= kk; g += 4) {
+    const __m256 q0 = _mm256_load_ps(Q[j[g]].q), q1 = _mm256_load_ps(Q[j[g + 1]].q);
+    const __m256 q2 = _mm256_load_ps(Q[j[g + 2]].q), q3 = _mm256_load_ps(Q[j[g + 3]].q);
+    __m128 d0 = _mm_mul_ps(_mm256_castps256_ps128(q0), qp);
+    __m128 d1 = _mm_mul_ps(_mm256_castps256_ps128(q1), qp);
+    __m128 d2 = _mm_mul_ps(_mm256_castps256_ps128(q2), qp);
+    __m128 d3 = _mm_mul_ps(_mm256_castps256_ps128(q3), qp);
+    _MM_TRANSPOSE4_PS(d0, d1, d2, d3);
+    const __m128 dot = _mm_add_ps(_mm_add_ps(d0, d2), _mm_add_ps(d1, d3));
+    const __m128 ws4 = _mm_xor_ps(_mm_loadu_ps(w + g), _mm_and_ps(_mm_cmplt_ps(dot, zero), sign));
+    const __m256 ws = _mm256_castps128_ps256(ws4);  // only lanes 0..3 are read below
+    b = _mm256_fmadd_ps(_mm256_permutevar8x32_ps(ws, _mm256_set1_epi32(0)), q0, b);
+    b = _mm256_fmadd_ps(_mm256_permutevar8x32_ps(ws, _mm256_set1_epi32(1)), q1, b);
+    b = _mm256_fmadd_ps(_mm256_permutevar8x32_ps(ws, _mm256_set1_epi32(2)), q2, b);
+    b = _mm256_fmadd_ps(_mm256_permutevar8x32_ps(ws, _mm256_set1_epi32(3)), q3, b);
+  }
+  for (; g < kk; ++g) {  // the last k mod 4 slots
+    const __m256 q = _mm256_load_ps(Q[j[g]].q);
+    const __m128 d = _mm_mul_ps(_mm256_castps256_ps128(q), qp);
+    const __m128 h = _mm_add_ps(d, _mm_movehl_ps(d, d));  // (d0 + d2, d1 + d3, ..)
+    const __m128 dot = _mm_add_ss(h, _mm_shuffle_ps(h, h, 1));
+    const __m128 ws = _mm_xor_ps(_mm_load_ss(w + g), _mm_and_ps(_mm_cmplt_ss(dot, zero), sign));
+    b = _mm256_fmadd_ps(_mm256_broadcastss_ps(ws), q, b);
+  }
+  return b;
+}
+
+// In place: 8 rows of 8 become 8 columns.
+BBW_AVX2_INLINE void transpose8(__m256 (&r)[8]) {
+  const __m256 t0 = _mm256_unpacklo_ps(r[0], r[1]), t1 = _mm256_unpackhi_ps(r[0], r[1]);
+  const __m256 t2 = _mm256_unpacklo_ps(r[2], r[3]), t3 = _mm256_unpackhi_ps(r[2], r[3]);
+  const __m256 t4 = _mm256_unpacklo_ps(r[4], r[5]), t5 = _mm256_unpackhi_ps(r[4], r[5]);
+  const __m256 t6 = _mm256_unpacklo_ps(r[6], r[7]), t7 = _mm256_unpackhi_ps(r[6], r[7]);
+  const __m256 u0 = _mm256_shuffle_ps(t0, t2, 0x44), u1 = _mm256_shuffle_ps(t0, t2, 0xEE);
+  const __m256 u2 = _mm256_shuffle_ps(t1, t3, 0x44), u3 = _mm256_shuffle_ps(t1, t3, 0xEE);
+  const __m256 u4 = _mm256_shuffle_ps(t4, t6, 0x44), u5 = _mm256_shuffle_ps(t4, t6, 0xEE);
+  const __m256 u6 = _mm256_shuffle_ps(t5, t7, 0x44), u7 = _mm256_shuffle_ps(t5, t7, 0xEE);
+  r[0] = _mm256_permute2f128_ps(u0, u4, 0x20);
+  r[1] = _mm256_permute2f128_ps(u1, u5, 0x20);
+  r[2] = _mm256_permute2f128_ps(u2, u6, 0x20);
+  r[3] = _mm256_permute2f128_ps(u3, u7, 0x20);
+  r[4] = _mm256_permute2f128_ps(u0, u4, 0x31);
+  r[5] = _mm256_permute2f128_ps(u1, u5, 0x31);
+  r[6] = _mm256_permute2f128_ps(u2, u6, 0x31);
+  r[7] = _mm256_permute2f128_ps(u3, u7, 0x31);
+}
+
+// Kavan et al. 2008, Algorithm 1, on 8 vertices, one per lane: B holds the 8 blended
+// [b0 | be] (rows of 8 floats), x the 8 positions (row-major), y the output. The same
+// formula as dqs_group.
+template <int Dim>
+BBW_AVX2_INLINE void dqs_apply8_avx2(const float* B, const float* x, float* y) {
+  __m256 r[8];
+  for (int i = 0; i < 8; ++i) r[i] = _mm256_load_ps(B + 8 * i);
+  transpose8(r);
+  const __m256 n2 = _mm256_fmadd_ps(
+      r[0], r[0],
+      _mm256_fmadd_ps(r[1], r[1], _mm256_fmadd_ps(r[2], r[2], _mm256_mul_ps(r[3], r[3]))));
+  const __m256 c = _mm256_div_ps(_mm256_set1_ps(1.0f), _mm256_sqrt_ps(n2));
+  const __m256 w = _mm256_mul_ps(r[0], c), qx = _mm256_mul_ps(r[1], c);
+  const __m256 qy = _mm256_mul_ps(r[2], c), qz = _mm256_mul_ps(r[3], c);
+  const __m256 ew = _mm256_mul_ps(r[4], c), ex = _mm256_mul_ps(r[5], c);
+  const __m256 ey = _mm256_mul_ps(r[6], c), ez = _mm256_mul_ps(r[7], c);
+  __m256 px, py, pz;
+  if constexpr (Dim == 3) {
+    // Each 128-bit half holds 4 vertices (x0 y0 z0 x1 | y1 z1 x2 y2 | z2 x3 y3 z3): the
+    // SSE shuffles of 3-vectors, on both halves at once.
+    const __m256 m03 =
+        _mm256_insertf128_ps(_mm256_castps128_ps256(_mm_loadu_ps(x)), _mm_loadu_ps(x + 12), 1);
+    const __m256 m14 =
+        _mm256_insertf128_ps(_mm256_castps128_ps256(_mm_loadu_ps(x + 4)), _mm_loadu_ps(x + 16), 1);
+    const __m256 m25 =
+        _mm256_insertf128_ps(_mm256_castps128_ps256(_mm_loadu_ps(x + 8)), _mm_loadu_ps(x + 20), 1);
+    const __m256 xy = _mm256_shuffle_ps(m14, m25, _MM_SHUFFLE(2, 1, 3, 2));
+    const __m256 yz = _mm256_shuffle_ps(m03, m14, _MM_SHUFFLE(1, 0, 2, 1));
+    px = _mm256_shuffle_ps(m03, xy, _MM_SHUFFLE(2, 0, 3, 0));
+    py = _mm256_shuffle_ps(yz, xy, _MM_SHUFFLE(3, 1, 2, 0));
+    pz = _mm256_shuffle_ps(yz, m25, _MM_SHUFFLE(3, 0, 3, 1));
+  } else {
+    const __m256 l0 = _mm256_loadu_ps(x), l1 = _mm256_loadu_ps(x + 8);
+    const __m256 m0 = _mm256_permute2f128_ps(l0, l1, 0x20),
+                 m1 = _mm256_permute2f128_ps(l0, l1, 0x31);
+    px = _mm256_shuffle_ps(m0, m1, _MM_SHUFFLE(2, 0, 2, 0));
+    py = _mm256_shuffle_ps(m0, m1, _MM_SHUFFLE(3, 1, 3, 1));
+    pz = _mm256_setzero_ps();
+  }
+  // a = q x p + w p ; p' = p + 2 (q x a + w e - ew q + q x e)
+  const __m256 ax = _mm256_fmadd_ps(w, px, _mm256_fmsub_ps(qy, pz, _mm256_mul_ps(qz, py)));
+  const __m256 ay = _mm256_fmadd_ps(w, py, _mm256_fmsub_ps(qz, px, _mm256_mul_ps(qx, pz)));
+  const __m256 az = _mm256_fmadd_ps(w, pz, _mm256_fmsub_ps(qx, py, _mm256_mul_ps(qy, px)));
+  const __m256 two = _mm256_set1_ps(2.0f);
+  const __m256 ox =
+      _mm256_fmadd_ps(two,
+                      _mm256_add_ps(_mm256_add_ps(_mm256_fmsub_ps(qy, az, _mm256_mul_ps(qz, ay)),
+                                                  _mm256_fmsub_ps(w, ex, _mm256_mul_ps(ew, qx))),
+                                    _mm256_fmsub_ps(qy, ez, _mm256_mul_ps(qz, ey))),
+                      px);
+  const __m256 oy =
+      _mm256_fmadd_ps(two,
+                      _mm256_add_ps(_mm256_add_ps(_mm256_fmsub_ps(qz, ax, _mm256_mul_ps(qx, az)),
+                                                  _mm256_fmsub_ps(w, ey, _mm256_mul_ps(ew, qy))),
+                                    _mm256_fmsub_ps(qz, ex, _mm256_mul_ps(qx, ez))),
+                      py);
+  if constexpr (Dim == 3) {
+    const __m256 oz =
+        _mm256_fmadd_ps(two,
+                        _mm256_add_ps(_mm256_add_ps(_mm256_fmsub_ps(qx, ay, _mm256_mul_ps(qy, ax)),
+                                                    _mm256_fmsub_ps(w, ez, _mm256_mul_ps(ew, qz))),
+                                      _mm256_fmsub_ps(qx, ey, _mm256_mul_ps(qy, ex))),
+                        pz);
+    const __m256 a = _mm256_shuffle_ps(ox, oy, _MM_SHUFFLE(2, 0, 2, 0));  // x0 x2 y0 y2
+    const __m256 b = _mm256_shuffle_ps(oy, oz, _MM_SHUFFLE(3, 1, 3, 1));  // y1 y3 z1 z3
+    const __m256 d = _mm256_shuffle_ps(oz, ox, _MM_SHUFFLE(3, 1, 2, 0));  // z0 z2 x1 x3
+    const __m256 o0 = _mm256_shuffle_ps(a, d, _MM_SHUFFLE(2, 0, 2, 0));   // x0 y0 z0 x1
+    const __m256 o1 = _mm256_shuffle_ps(b, a, _MM_SHUFFLE(3, 1, 2, 0));   // y1 z1 x2 y2
+    const __m256 o2 = _mm256_shuffle_ps(d, b, _MM_SHUFFLE(3, 1, 3, 1));   // z2 x3 y3 z3
+    _mm256_storeu_ps(y, _mm256_permute2f128_ps(o0, o1, 0x20));
+    _mm256_storeu_ps(y + 8, _mm256_permute2f128_ps(o2, o0, 0x30));
+    _mm256_storeu_ps(y + 16, _mm256_permute2f128_ps(o1, o2, 0x31));
+  } else {
+    const __m256 a = _mm256_unpacklo_ps(ox, oy), b = _mm256_unpackhi_ps(ox, oy);
+    _mm256_storeu_ps(y, _mm256_permute2f128_ps(a, b, 0x20));
+    _mm256_storeu_ps(y + 8, _mm256_permute2f128_ps(a, b, 0x31));
+  }
+}
+
+// DQS, 8 vertices per step: blend each into a row of B, then transform the 8 in SoA form.
+// S: the signed table (signed_table), or null to compute the signs per vertex from Q.
+template <int Dim, int K>
+BBW_AVX2 void dqs_avx2(const Dual8* Q, const Dual8* S, int m, const float* V,
+                       const std::uint16_t* J, const float* W, int k, float* U, Eigen::Index v0,
+                       Eigen::Index v1) {
+  const int kk = K > 0 ? K : k;
+  alignas(32) float B[64];
+  auto blend8 = [&](Eigen::Index first, int n) BBW_AVX2_LAMBDA {
+    if (S) {
+      // The 8 pivots first: their chains (weights, pivot, its handle) overlap, and the blends
+      // below wait on none of them.
+      const Dual8* rows[8];
+      for (int i = 0; i < 8; ++i) {
+        const Eigen::Index src = first + (i < n ? i : n - 1);
+        rows[i] = S + static_cast<size_t>(J[src * kk + pivot_slot_avx2<K>(W + src * kk, kk)]) * m;
+      }
+      for (int i = 0; i < 8; ++i) {
+        const Eigen::Index src = first + (i < n ? i : n - 1);
+        _mm256_store_ps(B + 8 * i, dqs_blend_signed_avx2(rows[i], J + src * kk, W + src * kk, kk));
+      }
+    } else {
+      for (int i = 0; i < 8; ++i) {
+        const Eigen::Index src = first + (i < n ? i : n - 1);
+        _mm256_store_ps(B + 8 * i, dqs_blend_avx2<K>(Q, J + src * kk, W + src * kk, kk));
+      }
+    }
+  };
+  Eigen::Index v = v0;
+  for (; v + 8 <= v1; v += 8) {
+    blend8(v, 8);
+    dqs_apply8_avx2<Dim>(B, V + Dim * v, U + Dim * v);
+  }
+  if (v < v1) {  // the last 1 to 7 vertices, padded with copies of the last
+    const int n = static_cast<int>(v1 - v);
+    float x[8 * Dim], y[8 * Dim];
+    blend8(v, n);
+    for (int i = 0; i < 8; ++i)
+      for (int c = 0; c < Dim; ++c) x[Dim * i + c] = V[Dim * (v + (i < n ? i : n - 1)) + c];
+    dqs_apply8_avx2<Dim>(B, x, y);
+    for (int e = 0; e < Dim * n; ++e) U[Dim * v + e] = y[e];
+  }
+}
+
+// Largest index in J[0, n).
+BBW_AVX2 std::uint16_t max_index_avx2(const std::uint16_t* J, Eigen::Index n) {
+  __m256i mx = _mm256_setzero_si256();
+  Eigen::Index e = 0;
+  for (; e + 16 <= n; e += 16)
+    mx = _mm256_max_epu16(mx, _mm256_loadu_si256(reinterpret_cast<const __m256i*>(J + e)));
+  alignas(32) std::uint16_t lanes[16];
+  _mm256_store_si256(reinterpret_cast<__m256i*>(lanes), mx);
+  std::uint16_t r = 0;
+  for (int l = 0; l < 16; ++l) r = std::max(r, lanes[l]);
+  for (; e < n; ++e) r = std::max(r, J[e]);
+  return r;
+}
+
+std::vector<Affine16> affine_table_avx2(const std::vector<v4<float>>& M) {
+  std::vector<Affine16> A(M.size() / 4);
+  std::memcpy(A.data(), M.data(), M.size() * sizeof(v4<float>));
+  return A;
+}
+std::vector<Dual8> dual_table_avx2(const std::vector<v4<float>>& Q) {
+  std::vector<Dual8> D(Q.size() / 2);
+  std::memcpy(D.data(), Q.data(), Q.size() * sizeof(v4<float>));
+  return D;
+}
+
+// S[a * m + b] = -Q_b where q0_a . q0_b < 0, else Q_b: handle b's dual quaternion with the
+// sign DQS gives it when handle a is the pivot, the dot product rounded as in dqs_blend.
+std::vector<Dual8> signed_table(const std::vector<v4<float>>& Q, int m) {
+  std::vector<Dual8> S(static_cast<size_t>(m) * m);
+  for (int a = 0; a < m; ++a)
+    for (int b = 0; b < m; ++b) {
+      const v4<float> d = Q[2 * static_cast<size_t>(b)] * Q[2 * static_cast<size_t>(a)];
+      const float sg = (d[0] + d[2]) + (d[1] + d[3]) < 0.0f ? -1.0f : 1.0f;
+      Dual8& e = S[static_cast<size_t>(a) * m + b];
+      for (int c = 0; c < 4; ++c) {
+        e.q[c] = sg * Q[2 * static_cast<size_t>(b)][c];
+        e.q[4 + c] = sg * Q[2 * static_cast<size_t>(b) + 1][c];
+      }
+    }
+  return S;
+}
+#endif  // BBW_SKIN_AVX2
+
+// The fixed-k kernels over all vertices. table is the portable table; avx2 (float only)
+// takes the AVX2 kernels with their copies of it.
 template <class S, int Dim, int K>
-void run_fixed(bool dual, const S* V, const FixedInfluences<S>& I, const std::vector<v4<S>>& table,
-               S* U, int threads) {
+void run_fixed(bool dual, bool avx2, const S* V, const FixedInfluences<S>& I,
+               const std::vector<v4<S>>& table, S* U, int threads) {
   const int k = I.k;
   const std::uint16_t* J = I.J.data();
   const S* W = I.W.data();
   std::atomic<bool> bad{false};
-  for_blocks(I.rows(), threads, [&](Eigen::Index v0, Eigen::Index v1) {
+  auto check = [&](Eigen::Index v0, Eigen::Index v1) {
     // Indices are checked block by block, just before use (then in cache), not in a
     // separate pass over all of J.
     std::uint16_t jmax = 0;
     for (Eigen::Index e = v0 * k; e < v1 * k; ++e) jmax = std::max(jmax, J[e]);
-    if (jmax >= I.num_handles) {
-      bad = true;
-      return;
+    if (jmax >= I.num_handles) bad = true;
+    return jmax < I.num_handles;
+  };
+#if BBW_SKIN_AVX2
+  if constexpr (std::is_same_v<S, float>) {
+    if (avx2) {
+      auto check_avx2 = [&](Eigen::Index v0, Eigen::Index v1) {
+        const bool ok = max_index_avx2(J + v0 * k, (v1 - v0) * k) < I.num_handles;
+        if (!ok) bad = true;
+        return ok;
+      };
+      const int m = I.num_handles;
+      if (dual) {
+        const std::vector<Dual8> Q = dual_table_avx2(table);
+        // The signed table when it is small (m <= 90: at most 256 KiB, cache resident) and
+        // cheap next to the vertices (m^2 entries).
+        const std::vector<Dual8> signed_q = m <= 90 && Eigen::Index(m) * m <= I.rows()
+                                                ? signed_table(table, m)
+                                                : std::vector<Dual8>();
+        const Dual8* sp = signed_q.empty() ? nullptr : signed_q.data();
+        for_blocks(I.rows(), threads, [&](Eigen::Index v0, Eigen::Index v1) {
+          if (check_avx2(v0, v1)) dqs_avx2<Dim, K>(Q.data(), sp, m, V, J, W, k, U, v0, v1);
+        });
+      } else {
+        const std::vector<Affine16> M = affine_table_avx2(table);
+        for_blocks(I.rows(), threads, [&](Eigen::Index v0, Eigen::Index v1) {
+          if (check_avx2(v0, v1)) lbs_avx2<Dim, K>(M.data(), V, J, W, k, U, v0, v1);
+        });
+      }
     }
-    skin_range<S, Dim, K>(dual, table.data(), V, U, v0, v1, [&](Eigen::Index v, int& n) {
-      n = k;
-      return std::pair<const std::uint16_t*, const S*>(J + v * k, W + v * k);
+  }
+#endif
+  if (!avx2) {
+    for_blocks(I.rows(), threads, [&](Eigen::Index v0, Eigen::Index v1) {
+      if (!check(v0, v1)) return;
+      skin_range<S, Dim, K>(dual, table.data(), V, U, v0, v1, [&](Eigen::Index v, int& n) {
+        n = k;
+        return std::pair<const std::uint16_t*, const S*>(J + v * k, W + v * k);
+      });
     });
-  });
+  }
   if (bad)
     throw InvalidInput("influences refer to a handle beyond the " + std::to_string(I.num_handles) +
                        " handles");
 }
 
 template <class S>
-void skin_fixed(bool dual, const PointsT<S>& V, const FixedInfluences<S>& I, const Pose& T,
-                PointsT<S>& U, int threads) {
+void skin_fixed(detail::SkinKernel kernel, bool dual, const PointsT<S>& V,
+                const FixedInfluences<S>& I, const Pose& T, PointsT<S>& U, int threads) {
   const char* what = dual ? "dqs" : "lbs";
+  if (kernel == detail::SkinKernel::avx2 && !detail::skin_avx2_available())
+    throw InvalidInput(std::string(what) + ": the AVX2 kernel is not available on this machine");
   check_sizes(V.rows(), V.cols(), I.rows(), I.num_handles, T, what);
   if (I.J.size() != I.W.size())
     throw InvalidInput(std::string(what) + ": influence indices and weights differ in size");
@@ -367,8 +770,10 @@ void skin_fixed(bool dual, const PointsT<S>& V, const FixedInfluences<S>& I, con
   if (V.rows() == 0) return;
   const std::vector<v4<S>> table = dual ? dual_quaternion_table<S>(T, I.num_handles, dim)
                                         : affine_table<S>(T, I.num_handles, dim);
+  const bool avx2 = std::is_same_v<S, float> && kernel != detail::SkinKernel::portable &&
+                    detail::skin_avx2_available();
   auto go = [&](auto dim_tag, auto k_tag) {
-    run_fixed<S, decltype(dim_tag)::value, decltype(k_tag)::value>(dual, V.data(), I, table,
+    run_fixed<S, decltype(dim_tag)::value, decltype(k_tag)::value>(dual, avx2, V.data(), I, table,
                                                                    U.data(), threads);
   };
   using D2 = std::integral_constant<int, 2>;
@@ -437,12 +842,12 @@ void skin_sparse(bool dual, const Eigen::MatrixXd& V, const SparseInfluences& I,
 template <class Scalar>
 void lbs(const PointsT<Scalar>& V, const FixedInfluences<Scalar>& I, const Pose& T,
          PointsT<Scalar>& U, int threads) {
-  skin_fixed<Scalar>(false, V, I, T, U, threads);
+  skin_fixed<Scalar>(detail::SkinKernel::automatic, false, V, I, T, U, threads);
 }
 template <class Scalar>
 void dqs(const PointsT<Scalar>& V, const FixedInfluences<Scalar>& I, const Pose& T,
          PointsT<Scalar>& U, int threads) {
-  skin_fixed<Scalar>(true, V, I, T, U, threads);
+  skin_fixed<Scalar>(detail::SkinKernel::automatic, true, V, I, T, U, threads);
 }
 template void lbs<float>(const PointsT<float>&, const FixedInfluences<float>&, const Pose&,
                          PointsT<float>&, int);
@@ -452,6 +857,28 @@ template void dqs<float>(const PointsT<float>&, const FixedInfluences<float>&, c
                          PointsT<float>&, int);
 template void dqs<double>(const PointsT<double>&, const FixedInfluences<double>&, const Pose&,
                           PointsT<double>&, int);
+
+bool detail::skin_avx2_available() {
+#if BBW_SKIN_AVX2
+  static const bool ok = __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
+  return ok;
+#else
+  return false;
+#endif
+}
+
+template <class Scalar>
+void detail::skin_fixed_with(SkinKernel kernel, bool dual, const PointsT<Scalar>& V,
+                             const FixedInfluences<Scalar>& I, const Pose& T, PointsT<Scalar>& U,
+                             int threads) {
+  skin_fixed<Scalar>(kernel, dual, V, I, T, U, threads);
+}
+template void detail::skin_fixed_with<float>(SkinKernel, bool, const PointsT<float>&,
+                                             const FixedInfluences<float>&, const Pose&,
+                                             PointsT<float>&, int);
+template void detail::skin_fixed_with<double>(SkinKernel, bool, const PointsT<double>&,
+                                              const FixedInfluences<double>&, const Pose&,
+                                              PointsT<double>&, int);
 
 void lbs(const Eigen::MatrixXd& V, const SparseInfluences& I, const Pose& T, Eigen::MatrixXd& U,
          int threads) {
@@ -532,24 +959,92 @@ void stream_kernel(const S* V, const std::uint16_t* J, const S* W, int k, S* U, 
   }
 }
 
-}  // namespace
+#if BBW_SKIN_AVX2
+// The baseline for float, k = 4, 3D, 8 vertices per step. The scalar loop is bound by its
+// instructions (about twice the time of this one on one core, on a 1.2M-vertex mesh), not by
+// memory, so it would flatter the kernels; this one moves the same bytes with few enough
+// instructions to be bound by memory. The sums are the same, rounded in another order.
+BBW_AVX2 void stream_avx2_3d_k4(const float* V, const std::uint16_t* J, const float* W, float* U,
+                                Eigen::Index v0, Eigen::Index v1) {
+  const __m256i order = _mm256_setr_epi32(0, 4, 1, 5, 2, 6, 3, 7);
+  const __m256i x0 = _mm256_setr_epi32(0, 0, 0, 1, 1, 1, 2, 2);
+  const __m256i x1 = _mm256_setr_epi32(2, 3, 3, 3, 4, 4, 4, 5);
+  const __m256i x2 = _mm256_setr_epi32(5, 5, 6, 6, 6, 7, 7, 7);
+  Eigen::Index v = v0;
+  for (; v + 8 <= v1; v += 8) {
+    // Per-vertex sums of 4 weights and of 4 indices: two horizontal adds per 128-bit half
+    // give the 8 vertices as (0 2 4 6 | 1 3 5 7), then one permutation.
+    const float* w = W + 4 * v;
+    const __m256 ws =
+        _mm256_hadd_ps(_mm256_hadd_ps(_mm256_loadu_ps(w), _mm256_loadu_ps(w + 8)),
+                       _mm256_hadd_ps(_mm256_loadu_ps(w + 16), _mm256_loadu_ps(w + 24)));
+    const std::uint16_t* j = J + 4 * v;
+    auto idx8 = [j](int o) BBW_AVX2_LAMBDA {
+      return _mm256_cvtepu16_epi32(_mm_loadu_si128(reinterpret_cast<const __m128i*>(j + o)));
+    };
+    const __m256i js = _mm256_hadd_epi32(_mm256_hadd_epi32(idx8(0), idx8(8)),
+                                         _mm256_hadd_epi32(idx8(16), idx8(24)));
+    const __m256 a = _mm256_permutevar8x32_ps(_mm256_add_ps(ws, _mm256_cvtepi32_ps(js)), order);
+    float* u = U + 3 * v;
+    const float* x = V + 3 * v;
+    _mm256_storeu_ps(u, _mm256_add_ps(_mm256_loadu_ps(x), _mm256_permutevar8x32_ps(a, x0)));
+    _mm256_storeu_ps(u + 8, _mm256_add_ps(_mm256_loadu_ps(x + 8), _mm256_permutevar8x32_ps(a, x1)));
+    _mm256_storeu_ps(u + 16,
+                     _mm256_add_ps(_mm256_loadu_ps(x + 16), _mm256_permutevar8x32_ps(a, x2)));
+  }
+  stream_kernel<float, 3, 4>(V, J, W, 4, U, v, v1);
+}
+#endif
 
 template <class Scalar>
-void stream_baseline(const PointsT<Scalar>& V, const FixedInfluences<Scalar>& I, PointsT<Scalar>& U,
-                     int threads) {
+void stream_baseline_impl(detail::SkinKernel kernel, const PointsT<Scalar>& V,
+                          const FixedInfluences<Scalar>& I, PointsT<Scalar>& U, int threads) {
   check_sizes(V.rows(), V.cols(), I.rows(), I.num_handles, Pose(I.num_handles), "baseline");
+  if (kernel == detail::SkinKernel::avx2 && !detail::skin_avx2_available())
+    throw InvalidInput("baseline: the AVX2 kernel is not available on this machine");
   const int dim = static_cast<int>(V.cols());
   U.resize(V.rows(), dim);
-  auto go = [&](auto kernel) {
+  auto go = [&](auto kernel_fn) {
     for_blocks(V.rows(), threads, [&](Eigen::Index v0, Eigen::Index v1) {
-      kernel(V.data(), I.J.data(), I.W.data(), I.k, U.data(), v0, v1);
+      kernel_fn(V.data(), I.J.data(), I.W.data(), I.k, U.data(), v0, v1);
     });
   };
+#if BBW_SKIN_AVX2
+  if constexpr (std::is_same_v<Scalar, float>) {
+    if (kernel != detail::SkinKernel::portable && detail::skin_avx2_available() && dim == 3 &&
+        I.k == 4) {
+      for_blocks(V.rows(), threads, [&](Eigen::Index v0, Eigen::Index v1) {
+        stream_avx2_3d_k4(V.data(), I.J.data(), I.W.data(), U.data(), v0, v1);
+      });
+      return;
+    }
+  }
+#endif
   if (dim == 3)
     I.k == 4 ? go(stream_kernel<Scalar, 3, 4>) : go(stream_kernel<Scalar, 3, 0>);
   else
     I.k == 4 ? go(stream_kernel<Scalar, 2, 4>) : go(stream_kernel<Scalar, 2, 0>);
 }
+
+}  // namespace
+
+template <class Scalar>
+void stream_baseline(const PointsT<Scalar>& V, const FixedInfluences<Scalar>& I, PointsT<Scalar>& U,
+                     int threads) {
+  stream_baseline_impl(detail::SkinKernel::automatic, V, I, U, threads);
+}
+template <class Scalar>
+void detail::stream_baseline_with(SkinKernel kernel, const PointsT<Scalar>& V,
+                                  const FixedInfluences<Scalar>& I, PointsT<Scalar>& U,
+                                  int threads) {
+  stream_baseline_impl(kernel, V, I, U, threads);
+}
+template void detail::stream_baseline_with<float>(SkinKernel, const PointsT<float>&,
+                                                  const FixedInfluences<float>&, PointsT<float>&,
+                                                  int);
+template void detail::stream_baseline_with<double>(SkinKernel, const PointsT<double>&,
+                                                   const FixedInfluences<double>&, PointsT<double>&,
+                                                   int);
 template void stream_baseline<float>(const PointsT<float>&, const FixedInfluences<float>&,
                                      PointsT<float>&, int);
 template void stream_baseline<double>(const PointsT<double>&, const FixedInfluences<double>&,

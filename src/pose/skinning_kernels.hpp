@@ -1,0 +1,31 @@
+// Private: the choice between the skinning kernels of src/pose/skinning.cpp, so that tests can
+// run each of them on a machine that has both.
+#pragma once
+
+#include "bbw/skinning.hpp"
+
+namespace bbw::detail {
+
+enum class SkinKernel {
+  automatic,  // AVX2 + FMA for float where the CPU has it, else portable
+  portable,   // GCC/Clang vector extensions, any CPU, float and double
+  avx2,       // x86-64 AVX2 + FMA, float only (double takes the portable kernel)
+};
+
+// Whether this build has the AVX2 kernels and the CPU running it has AVX2 and FMA.
+bool skin_avx2_available();
+
+// lbs / dqs on fixed influences with the given kernel; the public lbs / dqs use automatic.
+// Throws InvalidInput for SkinKernel::avx2 when skin_avx2_available() is false.
+template <class Scalar>
+void skin_fixed_with(SkinKernel kernel, bool dual, const PointsT<Scalar>& V,
+                     const FixedInfluences<Scalar>& I, const Pose& T, PointsT<Scalar>& U,
+                     int threads);
+
+// stream_baseline with the given kernel: AVX2 (float, k = 4, 3D; else portable) or the
+// portable loop. The public stream_baseline uses automatic.
+template <class Scalar>
+void stream_baseline_with(SkinKernel kernel, const PointsT<Scalar>& V,
+                          const FixedInfluences<Scalar>& I, PointsT<Scalar>& U, int threads);
+
+}  // namespace bbw::detail
