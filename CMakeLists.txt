@@ -29,7 +29,10 @@ find_library(OPENBLAS_LIBRARY NAMES openblas REQUIRED)
 find_path(STB_INCLUDE_DIR stb_image_write.h PATH_SUFFIXES stb REQUIRED)
 
 # -Wno-restrict: GCC 12 false positive on std::string concatenation (GCC bug 105329).
-set(BBW_WARNINGS -Wall -Wextra -Wpedantic -Wshadow -Wno-unused-parameter -Wno-restrict)
+set(BBW_WARNINGS -Wall -Wextra -Wpedantic -Wshadow -Wno-unused-parameter)
+if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+  list(APPEND BBW_WARNINGS -Wno-restrict)  # clang has no such warning
+endif()
 
 # Core library: mesh, io, fem, qp, weights, render. No global state, no printing.
 file(GLOB BBW_CORE_SOURCES CONFIGURE_DEPENDS src/*/*.cpp)

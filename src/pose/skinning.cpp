@@ -26,7 +26,16 @@
 #endif
 
 #if defined(__SSE2__) || BBW_SKIN_AVX2
+// GCC 12's AVX-512 intrinsics start from a self-initialised "undefined" register, which
+// -Wmaybe-uninitialized flags where they are inlined (GCC bug 105593, fixed in GCC 13).
+#if defined(__GNUC__) && !defined(__clang__) && __GNUC__ < 13
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
 #include <immintrin.h>
+#pragma GCC diagnostic pop
+#else
+#include <immintrin.h>
+#endif
 #endif
 
 // Every vector-typed function below is internal (anonymous namespace), so the ABI warning
@@ -473,6 +482,19 @@ BBW_AVX2_INLINE __m256 dqs_blend_signed_avx2(const Dual8* row, const std::uint16
   return b;
 }
 
+// dqs_blend_signed_avx2 for k = 4, the indices q (4 x 16 bits) turned into byte offsets by
+// shifts and masks.
+BBW_AVX2_INLINE __m256 dqs_blend_signed4_avx2(const Dual8* row, std::uint64_t q, const float* w) {
+  static_assert(sizeof(Dual8) == 32);
+  const char* base = reinterpret_cast<const char*>(row);
+  auto at = [base](std::uint64_t offset) { return reinterpret_cast<const float*>(base + offset); };
+  constexpr std::uint64_t kMask = 0xFFFFull << 5;
+  __m256 b = _mm256_mul_ps(_mm256_broadcast_ss(w), _mm256_load_ps(at((q << 5) & kMask)));
+  b = _mm256_fmadd_ps(_mm256_broadcast_ss(w + 1), _mm256_load_ps(at((q >> 11) & kMask)), b);
+  b = _mm256_fmadd_ps(_mm256_broadcast_ss(w + 2), _mm256_load_ps(at((q >> 27) & kMask)), b);
+  return _mm256_fmadd_ps(_mm256_broadcast_ss(w + 3), _mm256_load_ps(at((q >> 43) & kMask)), b);
+}
+
 // The blended dual quaternion [b0 | be] of one vertex, signs aligned as in dqs_blend: the
 // pivot is the first of the largest weights; per group of 4 slots the 4 dot products with
 // the pivot's q0 are one transpose and three adds, summed in the same order as dqs_blend.
@@ -541,7 +563,11 @@ BBW_AVX2_INLINE void dqs_apply8_avx2(const float* B, const float* x, float* y) {
   const __m256 n2 = _mm256_fmadd_ps(
       r[0], r[0],
       _mm256_fmadd_ps(r[1], r[1], _mm256_fmadd_ps(r[2], r[2], _mm256_mul_ps(r[3], r[3]))));
-  const __m256 c = _mm256_div_ps(_mm256_set1_ps(1.0f), _mm256_sqrt_ps(n2));
+  // 1 / sqrt(n2): the 12-bit estimate and one Newton step (relative error about 2^-22),
+  // measured faster than a square root and a division.
+  const __m256 e0 = _mm256_rsqrt_ps(n2);
+  const __m256 c = _mm256_mul_ps(_mm256_mul_ps(_mm256_set1_ps(0.5f), e0),
+                                 _mm256_fnmadd_ps(_mm256_mul_ps(n2, e0), e0, _mm256_set1_ps(3.0f)));
   const __m256 w = _mm256_mul_ps(r[0], c), qx = _mm256_mul_ps(r[1], c);
   const __m256 qy = _mm256_mul_ps(r[2], c), qz = _mm256_mul_ps(r[3], c);
   const __m256 ew = _mm256_mul_ps(r[4], c), ex = _mm256_mul_ps(r[5], c);
@@ -618,7 +644,22 @@ BBW_AVX2 void dqs_avx2(const Dual8* Q, const Dual8* S, int m, const float* V,
   const int kk = K > 0 ? K : k;
   alignas(32) float B[64];
   auto blend8 = [&](Eigen::Index first, int n) BBW_AVX2_LAMBDA {
-    if (S) {
+    if (S && K == 4) {
+      // As below, the 4 indices of a vertex in one 64-bit load (fewer loads, measured
+      // faster).
+      std::uint64_t q[8];
+      const Dual8* rows[8];
+      for (int i = 0; i < 8; ++i) {
+        const Eigen::Index e = (first + (i < n ? i : n - 1)) * 4;
+        std::memcpy(&q[i], J + e, sizeof(q[i]));
+        rows[i] =
+            S + static_cast<size_t>((q[i] >> (16 * pivot_slot_avx2<K>(W + e, 4))) & 0xFFFF) * m;
+      }
+      for (int i = 0; i < 8; ++i) {
+        const Eigen::Index e = (first + (i < n ? i : n - 1)) * 4;
+        _mm256_store_ps(B + 8 * i, dqs_blend_signed4_avx2(rows[i], q[i], W + e));
+      }
+    } else if (S) {
       // The 8 pivots first: their chains (weights, pivot, its handle) overlap, and the blends
       // below wait on none of them.
       const Dual8* rows[8];
@@ -694,12 +735,127 @@ std::vector<Dual8> signed_table(const std::vector<v4<float>>& Q, int m) {
     }
   return S;
 }
+
+// ---------------------------------------------------------------------------------------
+// AVX-512 kernel for LBS (float; avx512f, with AVX2 + FMA). A handle's padded affine
+// matrix is one zmm register, so a slot is one load and one FMA; masked loads and stores take
+// the ragged ends without copies or reads past the arrays. (DQS at this level runs dqs_avx2.)
+
+#define BBW_AVX512 __attribute__((target("avx512f,avx2,fma")))
+#define BBW_AVX512_INLINE __attribute__((target("avx512f,avx2,fma"), always_inline)) inline
+
+// The blended table entry of one vertex (rows [R0 | R1 | R2 | 0], affine_rows_avx512): per
+// slot one 512-bit load and one FMA with the weight broadcast from memory.
+template <int K>
+BBW_AVX512_INLINE __m512 lbs_blend_avx512(const Affine16* M, const std::uint16_t* j, const float* w,
+                                          int kk) {
+  const int nn = K > 0 ? K : kk;
+  const char* base = reinterpret_cast<const char*>(M);
+  auto at = [base](std::uint64_t offset) { return reinterpret_cast<const float*>(base + offset); };
+  if constexpr (K > 0 && K % 4 == 0) {
+    // 4 indices per load, as byte offsets (index * 64) by shifts and masks: the load ports
+    // are a bottleneck, the integer ALUs are not.
+    constexpr std::uint64_t kMask = 0xFFFFull << 6;
+    __m512 a = _mm512_setzero_ps();
+    for (int g = 0; g < K; g += 4) {
+      std::uint64_t q;
+      std::memcpy(&q, j + g, sizeof(q));
+      const __m512 m0 = _mm512_load_ps(at((q << 6) & kMask));
+      a = g == 0 ? _mm512_mul_ps(_mm512_set1_ps(w[0]), m0)
+                 : _mm512_fmadd_ps(_mm512_set1_ps(w[g]), m0, a);
+      a = _mm512_fmadd_ps(_mm512_set1_ps(w[g + 1]), _mm512_load_ps(at((q >> 10) & kMask)), a);
+      a = _mm512_fmadd_ps(_mm512_set1_ps(w[g + 2]), _mm512_load_ps(at((q >> 26) & kMask)), a);
+      a = _mm512_fmadd_ps(_mm512_set1_ps(w[g + 3]), _mm512_load_ps(at((q >> 42) & kMask)), a);
+    }
+    return a;
+  }
+  __m512 a = _mm512_mul_ps(_mm512_set1_ps(w[0]), _mm512_load_ps(M[j[0]].c));
+  for (int s = 1; s < nn; ++s)
+    a = _mm512_fmadd_ps(_mm512_set1_ps(w[s]), _mm512_load_ps(M[j[s]].c), a);
+  return a;
+}
+
+// In place: a 4 by 4 transposition within each 128-bit lane of a, b, c, d.
+BBW_AVX512_INLINE void transpose4_lanes(__m512& a, __m512& b, __m512& c, __m512& d) {
+  const __m512d t0 = _mm512_castps_pd(_mm512_unpacklo_ps(a, b));
+  const __m512d t1 = _mm512_castps_pd(_mm512_unpacklo_ps(c, d));
+  const __m512d t2 = _mm512_castps_pd(_mm512_unpackhi_ps(a, b));
+  const __m512d t3 = _mm512_castps_pd(_mm512_unpackhi_ps(c, d));
+  a = _mm512_castpd_ps(_mm512_unpacklo_pd(t0, t1));
+  b = _mm512_castpd_ps(_mm512_unpackhi_pd(t0, t1));
+  c = _mm512_castpd_ps(_mm512_unpacklo_pd(t2, t3));
+  d = _mm512_castpd_ps(_mm512_unpackhi_pd(t2, t3));
+}
+
+// Mask of the first c of 16 lanes (c clamped to 0..16).
+inline __mmask16 first_lanes(int c) {
+  return static_cast<__mmask16>((1u << std::clamp(c, 0, 16)) - 1u);
+}
+
+// LBS of the n <= 4 vertices from first, on the row table (affine_rows_avx512): each
+// blended [R0 | R1 | R2 | 0] times its (x, y, z) broadcast to every 128-bit lane, the
+// translations (lane 3) left as they are; an in-lane 4 by 4 transposition and three adds give
+// the 4 dot products of each row for the 4 vertices, [x0..x3 | y0..y3 | z0..z3 | -], packed
+// into one store. full: a whole group that may read and write 16 floats (the next group
+// rewrites what it overwrites); else masked loads and stores of exactly Dim * n floats.
+template <int Dim, int K>
+BBW_AVX512_INLINE void lbs4_avx512(const Affine16* M, const float* V, const std::uint16_t* J,
+                                   const float* W, int kk, float* U, Eigen::Index first, int n,
+                                   bool full) {
+  const __mmask16 scale = Dim == 3 ? 0x7777 : 0x3333;  // lanes that multiply a coordinate
+  __m512 r[4];
+  for (int i = 0; i < 4; ++i) {
+    if (i >= n) {
+      r[i] = _mm512_setzero_ps();
+      continue;
+    }
+    const Eigen::Index v = first + i;
+    const __m512 p = full ? _mm512_broadcast_f32x4(_mm_loadu_ps(V + Dim * v))
+                          : _mm512_broadcast_f32x4(_mm512_castps512_ps128(_mm512_maskz_loadu_ps(
+                                static_cast<__mmask16>((1u << Dim) - 1u), V + Dim * v)));
+    const __m512 b = lbs_blend_avx512<K>(M, J + v * kk, W + v * kk, kk);
+    r[i] = _mm512_mask_mul_ps(b, scale, b, p);
+  }
+  transpose4_lanes(r[0], r[1], r[2], r[3]);
+  const __m512 y = _mm512_add_ps(_mm512_add_ps(r[0], r[1]), _mm512_add_ps(r[2], r[3]));
+  const __m512i pack = Dim == 3
+                           ? _mm512_setr_epi32(0, 4, 8, 1, 5, 9, 2, 6, 10, 3, 7, 11, 0, 0, 0, 0)
+                           : _mm512_setr_epi32(0, 4, 1, 5, 2, 6, 3, 7, 0, 0, 0, 0, 0, 0, 0, 0);
+  if (full)
+    _mm512_storeu_ps(U + Dim * first, _mm512_permutexvar_ps(pack, y));
+  else
+    _mm512_mask_storeu_ps(U + Dim * first, first_lanes(Dim * n), _mm512_permutexvar_ps(pack, y));
+}
+
+// Per handle [R0 | R1 | R2 | 0], R_r = (A_r0, A_r1, A_r2, t_r) the rows of its affine matrix
+// (2D: A_r2 = 0, R2 = 0), from the column table of affine_table.
+std::vector<Affine16> affine_rows_avx512(const std::vector<v4<float>>& M) {
+  std::vector<Affine16> A(M.size() / 4);
+  for (size_t j = 0; j < A.size(); ++j)
+    for (int r = 0; r < 3; ++r)
+      for (int c = 0; c < 4; ++c) A[j].c[4 * r + c] = M[4 * j + c][r];
+  return A;
+}
+
+// LBS over [v0, v1), 4 vertices per step. Masked loads and stores are slow on this Zen 4 (the
+// whole LBS took about 40% longer with a masked load and store per group), so only the last
+// groups of a block use them.
+template <int Dim, int K>
+BBW_AVX512 void lbs_avx512(const Affine16* M, const float* V, const std::uint16_t* J,
+                           const float* W, int k, float* U, Eigen::Index v0, Eigen::Index v1) {
+  const int kk = K > 0 ? K : k;
+  Eigen::Index v = v0;
+  for (; v + 8 <= v1; v += 4) lbs4_avx512<Dim, K>(M, V, J, W, kk, U, v, 4, true);
+  for (; v + 4 <= v1; v += 4) lbs4_avx512<Dim, K>(M, V, J, W, kk, U, v, 4, false);
+  if (v < v1) lbs4_avx512<Dim, K>(M, V, J, W, kk, U, v, static_cast<int>(v1 - v), false);
+}
+
 #endif  // BBW_SKIN_AVX2
 
-// The fixed-k kernels over all vertices. table is the portable table; avx2 (float only)
-// takes the AVX2 kernels with their copies of it.
+// The fixed-k kernels over all vertices. table is the portable table; level 1 (AVX2) and 2
+// (AVX-512), float only, take the x86 kernels with their copies of it; 0 the portable one.
 template <class S, int Dim, int K>
-void run_fixed(bool dual, bool avx2, const S* V, const FixedInfluences<S>& I,
+void run_fixed(bool dual, int level, const S* V, const FixedInfluences<S>& I,
                const std::vector<v4<S>>& table, S* U, int threads) {
   const int k = I.k;
   const std::uint16_t* J = I.J.data();
@@ -715,7 +871,7 @@ void run_fixed(bool dual, bool avx2, const S* V, const FixedInfluences<S>& I,
   };
 #if BBW_SKIN_AVX2
   if constexpr (std::is_same_v<S, float>) {
-    if (avx2) {
+    if (level > 0) {
       auto check_avx2 = [&](Eigen::Index v0, Eigen::Index v1) {
         const bool ok = max_index_avx2(J + v0 * k, (v1 - v0) * k) < I.num_handles;
         if (!ok) bad = true;
@@ -731,18 +887,25 @@ void run_fixed(bool dual, bool avx2, const S* V, const FixedInfluences<S>& I,
                                                 : std::vector<Dual8>();
         const Dual8* sp = signed_q.empty() ? nullptr : signed_q.data();
         for_blocks(I.rows(), threads, [&](Eigen::Index v0, Eigen::Index v1) {
+          // Both levels: an AVX-512 DQS (16 vertices per register, two blends per register)
+          // measured slower on this Zen 4 than this one, whose 256-bit blends are native there.
           if (check_avx2(v0, v1)) dqs_avx2<Dim, K>(Q.data(), sp, m, V, J, W, k, U, v0, v1);
         });
       } else {
-        const std::vector<Affine16> M = affine_table_avx2(table);
+        const std::vector<Affine16> M =
+            level == 2 ? affine_rows_avx512(table) : affine_table_avx2(table);
         for_blocks(I.rows(), threads, [&](Eigen::Index v0, Eigen::Index v1) {
-          if (check_avx2(v0, v1)) lbs_avx2<Dim, K>(M.data(), V, J, W, k, U, v0, v1);
+          if (!check_avx2(v0, v1)) return;
+          if (level == 2)
+            lbs_avx512<Dim, K>(M.data(), V, J, W, k, U, v0, v1);
+          else
+            lbs_avx2<Dim, K>(M.data(), V, J, W, k, U, v0, v1);
         });
       }
     }
   }
 #endif
-  if (!avx2) {
+  if (level == 0) {
     for_blocks(I.rows(), threads, [&](Eigen::Index v0, Eigen::Index v1) {
       if (!check(v0, v1)) return;
       skin_range<S, Dim, K>(dual, table.data(), V, U, v0, v1, [&](Eigen::Index v, int& n) {
@@ -756,12 +919,30 @@ void run_fixed(bool dual, bool avx2, const S* V, const FixedInfluences<S>& I,
                        " handles");
 }
 
+// 0 portable, 1 AVX2, 2 AVX-512: the kernel asked for (available, checked by the caller), or
+// for automatic the best the CPU has.
+int kernel_level(detail::SkinKernel kernel) {
+  switch (kernel) {
+    case detail::SkinKernel::portable:
+      return 0;
+    case detail::SkinKernel::avx2:
+      return 1;
+    case detail::SkinKernel::avx512:
+      return 2;
+    case detail::SkinKernel::automatic:
+      break;
+  }
+  return detail::skin_avx512_available() ? 2 : detail::skin_avx2_available() ? 1 : 0;
+}
+
 template <class S>
 void skin_fixed(detail::SkinKernel kernel, bool dual, const PointsT<S>& V,
                 const FixedInfluences<S>& I, const Pose& T, PointsT<S>& U, int threads) {
   const char* what = dual ? "dqs" : "lbs";
   if (kernel == detail::SkinKernel::avx2 && !detail::skin_avx2_available())
     throw InvalidInput(std::string(what) + ": the AVX2 kernel is not available on this machine");
+  if (kernel == detail::SkinKernel::avx512 && !detail::skin_avx512_available())
+    throw InvalidInput(std::string(what) + ": the AVX-512 kernel is not available on this machine");
   check_sizes(V.rows(), V.cols(), I.rows(), I.num_handles, T, what);
   if (I.J.size() != I.W.size())
     throw InvalidInput(std::string(what) + ": influence indices and weights differ in size");
@@ -770,10 +951,9 @@ void skin_fixed(detail::SkinKernel kernel, bool dual, const PointsT<S>& V,
   if (V.rows() == 0) return;
   const std::vector<v4<S>> table = dual ? dual_quaternion_table<S>(T, I.num_handles, dim)
                                         : affine_table<S>(T, I.num_handles, dim);
-  const bool avx2 = std::is_same_v<S, float> && kernel != detail::SkinKernel::portable &&
-                    detail::skin_avx2_available();
+  const int level = std::is_same_v<S, float> ? kernel_level(kernel) : 0;
   auto go = [&](auto dim_tag, auto k_tag) {
-    run_fixed<S, decltype(dim_tag)::value, decltype(k_tag)::value>(dual, avx2, V.data(), I, table,
+    run_fixed<S, decltype(dim_tag)::value, decltype(k_tag)::value>(dual, level, V.data(), I, table,
                                                                    U.data(), threads);
   };
   using D2 = std::integral_constant<int, 2>;
@@ -861,6 +1041,15 @@ template void dqs<double>(const PointsT<double>&, const FixedInfluences<double>&
 bool detail::skin_avx2_available() {
 #if BBW_SKIN_AVX2
   static const bool ok = __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
+  return ok;
+#else
+  return false;
+#endif
+}
+
+bool detail::skin_avx512_available() {
+#if BBW_SKIN_AVX2
+  static const bool ok = skin_avx2_available() && __builtin_cpu_supports("avx512f");
   return ok;
 #else
   return false;
@@ -1002,6 +1191,8 @@ void stream_baseline_impl(detail::SkinKernel kernel, const PointsT<Scalar>& V,
   check_sizes(V.rows(), V.cols(), I.rows(), I.num_handles, Pose(I.num_handles), "baseline");
   if (kernel == detail::SkinKernel::avx2 && !detail::skin_avx2_available())
     throw InvalidInput("baseline: the AVX2 kernel is not available on this machine");
+  if (kernel == detail::SkinKernel::avx512 && !detail::skin_avx512_available())
+    throw InvalidInput("baseline: the AVX-512 kernel is not available on this machine");
   const int dim = static_cast<int>(V.cols());
   U.resize(V.rows(), dim);
   auto go = [&](auto kernel_fn) {

@@ -1,7 +1,7 @@
-// The fixed-k skinning kernels, each of them (portable and, where the CPU has it, AVX2 + FMA)
-// against a scalar double reference computed from the same float inputs: 2D and 3D, k = 1
-// to 12 (4 and 8 have compile-time kernels), vertex counts that are not multiples of 4 or 8,
-// several blocks and threads, empty slots, ties and nearly antipodal handles.
+// The fixed-k skinning kernels, each of them (portable and, where the CPU has them, AVX2 +
+// FMA and AVX-512) against a scalar double reference computed from the same float inputs: 2D and
+// 3D, k = 1 to 12 (4 and 8 have compile-time kernels), vertex counts that are not multiples of 4, 8
+// or 16, several blocks and threads, empty slots, ties and nearly antipodal handles.
 #include <gtest/gtest.h>
 
 #include <Eigen/Geometry>
@@ -18,13 +18,22 @@ namespace {
 using bbw::Pose;
 using bbw::detail::SkinKernel;
 
+// The kernels this CPU can run (each test below runs all of them; Avx512IsTestedHere says
+// when the AVX-512 ones are skipped).
 std::vector<SkinKernel> kernels() {
   std::vector<SkinKernel> ks{SkinKernel::portable};
   if (bbw::detail::skin_avx2_available()) ks.push_back(SkinKernel::avx2);
+  if (bbw::detail::skin_avx512_available()) ks.push_back(SkinKernel::avx512);
   return ks;
 }
 const char* name(SkinKernel k) {
-  return k == SkinKernel::avx2 ? "avx2" : "portable";
+  return k == SkinKernel::avx512 ? "avx512" : k == SkinKernel::avx2 ? "avx2" : "portable";
+}
+// The best kernel for float on this CPU, the one automatic must pick.
+SkinKernel best_kernel() {
+  return bbw::detail::skin_avx512_available() ? SkinKernel::avx512
+         : bbw::detail::skin_avx2_available() ? SkinKernel::avx2
+                                              : SkinKernel::portable;
 }
 
 // Random influences over m handles: repeated handles allowed, some empty slots (index 0,
@@ -155,8 +164,9 @@ double max_error(const bbw::PointsT<S>& U, const Eigen::MatrixXd& ref) {
   return (U.template cast<double>() - ref).cwiseAbs().maxCoeff();
 }
 
-// Sizes: below one group, around 8, and over several blocks of vertices with a ragged end.
-const long kSizes[] = {1, 3, 7, 8, 9, 15, 17, 8192 * 2 + 13};
+// Sizes: below one group, around 4, 8 and 16 (the groups of the vector kernels), and over
+// several blocks of vertices with a ragged end.
+const long kSizes[] = {1, 3, 5, 7, 8, 9, 15, 16, 17, 33, 8192 * 2 + 13};
 
 TEST(PoseSkinKernels, LbsFloatMatchesReference) {
   for (SkinKernel kernel : kernels())
@@ -206,8 +216,9 @@ TEST(PoseSkinKernels, DqsFloatMatchesReference) {
 TEST(PoseSkinKernels, DqsAlignsSignsToThePivot) {
   // Two handles whose quaternions (as Eigen gives them) have a negative dot product: the
   // blend must flip the non-pivot one. Pivot in the first or the second slot, 9 vertices
-  // (a whole group of 8 and a tail), k = 2, 4, 8; for 9 vertices and 2 handles the AVX2
-  // kernel takes its signed table, for 2 vertices the per-vertex dot products.
+  // (a whole group of 8 and a tail) or 17 (16 and a tail), k = 2, 4, 8; for 9 or 17
+  // vertices and 2 handles the x86 kernels take their signed table, for 2 vertices the
+  // per-vertex dot products.
   Pose T(2);
   T[0] = Eigen::AngleAxisd(170 * M_PI / 180, Eigen::Vector3d::UnitZ());
   T[1] = Eigen::AngleAxisd(170 * M_PI / 180, Eigen::Vector3d(-1.0, 0.0, 0.2).normalized());
@@ -215,7 +226,7 @@ TEST(PoseSkinKernels, DqsAlignsSignsToThePivot) {
   ASSERT_LT(q0.coeffs().dot(q1.coeffs()), -0.1);
   for (SkinKernel kernel : kernels())
     for (int k : {2, 4, 8})
-      for (int n : {2, 9}) {
+      for (int n : {2, 9, 17}) {
         bbw::FixedInfluences<float> I;
         I.k = k;
         I.num_handles = 2;
@@ -245,6 +256,30 @@ TEST(PoseSkinKernels, DqsAlignsSignsToThePivot) {
       }
 }
 
+TEST(PoseSkinKernels, Avx512IsTestedHere) {
+  // The AVX-512 kernels are in every loop over kernels() above and below when the CPU has
+  // AVX-512F; where it does not, asking for them throws and this test says it was skipped.
+  const auto V = random_positions<float>(9, 3, 1);
+  const auto I = random_influences<float>(9, 4, 5, 2);
+  const Pose T = random_pose(5, 3, /*rigid=*/true, 3);
+  bbw::PointsT<float> U;
+  if (!bbw::detail::skin_avx512_available()) {
+    for (bool dual : {false, true})
+      EXPECT_THROW(bbw::detail::skin_fixed_with(SkinKernel::avx512, dual, V, I, T, U, 1),
+                   bbw::InvalidInput);
+    EXPECT_THROW(bbw::detail::stream_baseline_with(SkinKernel::avx512, V, I, U, 1),
+                 bbw::InvalidInput);
+    GTEST_SKIP() << "this CPU lacks AVX-512F (or AVX2/FMA): the AVX-512 kernels are not tested";
+  }
+  EXPECT_EQ(best_kernel(), SkinKernel::avx512);
+  EXPECT_TRUE(bbw::detail::skin_avx2_available());
+  for (bool dual : {false, true}) {
+    bbw::detail::skin_fixed_with(SkinKernel::avx512, dual, V, I, T, U, 1);
+    const Eigen::MatrixXd ref = dual ? reference_dqs(V, I, T) : reference_lbs(V, I, T);
+    EXPECT_LE(max_error(U, ref), 2e-5) << "dual " << dual;
+  }
+}
+
 TEST(PoseSkinKernels, KernelsAgreeAndDoubleIgnoresAvx2) {
   const long n = 8192 + 29;
   for (int dim : {2, 3}) {
@@ -256,12 +291,21 @@ TEST(PoseSkinKernels, KernelsAgreeAndDoubleIgnoresAvx2) {
       bbw::detail::skin_fixed_with(SkinKernel::automatic, dual, V, I, T, Ua, 2);
       bbw::detail::skin_fixed_with(SkinKernel::portable, dual, V, I, T, Up, 2);
       EXPECT_LE(max_error(Ua, Up.cast<double>()), 2e-5) << "dim " << dim << " dual " << dual;
-      if (bbw::detail::skin_avx2_available()) {
-        bbw::detail::skin_fixed_with(SkinKernel::avx2, dual, V, I, T, Ux, 2);
-        EXPECT_EQ(max_error(Ua, Ux.cast<double>()), 0.0);  // automatic picks AVX2
-      } else {
-        EXPECT_THROW(bbw::detail::skin_fixed_with(SkinKernel::avx2, dual, V, I, T, Ux, 2),
-                     bbw::InvalidInput);
+      // automatic picks the best kernel the CPU has; the others agree to rounding, and
+      // those it lacks throw.
+      bbw::detail::skin_fixed_with(best_kernel(), dual, V, I, T, Ux, 2);
+      EXPECT_EQ(max_error(Ua, Ux.cast<double>()), 0.0) << name(best_kernel());
+      for (SkinKernel kernel : {SkinKernel::avx2, SkinKernel::avx512}) {
+        const bool have = kernel == SkinKernel::avx2 ? bbw::detail::skin_avx2_available()
+                                                     : bbw::detail::skin_avx512_available();
+        if (have) {
+          bbw::detail::skin_fixed_with(kernel, dual, V, I, T, Ux, 2);
+          EXPECT_LE(max_error(Ux, Up.cast<double>()), 2e-5) << name(kernel) << " dual " << dual;
+        } else {
+          EXPECT_THROW(bbw::detail::skin_fixed_with(kernel, dual, V, I, T, Ux, 2),
+                       bbw::InvalidInput)
+              << name(kernel);
+        }
       }
       // The public functions are the automatic choice.
       bbw::PointsT<float> Upub;
@@ -281,11 +325,11 @@ TEST(PoseSkinKernels, KernelsAgreeAndDoubleIgnoresAvx2) {
     Id.W.assign(I.W.begin(), I.W.end());
     for (bool dual : {false, true}) {
       bbw::PointsT<double> D1, D2;
-      const SkinKernel other =
-          bbw::detail::skin_avx2_available() ? SkinKernel::avx2 : SkinKernel::automatic;
       bbw::detail::skin_fixed_with(SkinKernel::portable, dual, Vd, Id, T, D1, 2);
-      bbw::detail::skin_fixed_with(other, dual, Vd, Id, T, D2, 2);
-      EXPECT_EQ((D1 - D2).cwiseAbs().maxCoeff(), 0.0);
+      for (SkinKernel other : kernels()) {
+        bbw::detail::skin_fixed_with(other, dual, Vd, Id, T, D2, 2);
+        EXPECT_EQ((D1 - D2).cwiseAbs().maxCoeff(), 0.0) << name(other);
+      }
       const Eigen::MatrixXd ref = dual ? reference_dqs(Vd, Id, T) : reference_lbs(Vd, Id, T);
       EXPECT_LE((Eigen::MatrixXd(D1) - ref).cwiseAbs().maxCoeff(), 1e-12) << "dual " << dual;
     }
