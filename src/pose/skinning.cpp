@@ -232,16 +232,23 @@ inline v4<S> flip_where_negative(const v4<S>& w, const v4<S>& d) {
 // (the first of equal largest weights). With K a multiple of 4 the 4 sign dot products of a
 // group of slots are one transpose and three adds, and the signs one mask: no horizontal
 // sums or branches per slot.
-template <class S, int K, class Idx>
-inline void dqs_blend(const v4<S>* Q, const Idx* j, const S* w, int n, v4<S>& b0, v4<S>& be) {
-  const int nn = K > 0 ? K : n;
+// The first slot of the largest of the n weights, without branches.
+template <class S>
+inline int first_largest(const S* w, int n) {
   int pivot = 0;
   S wp = w[0];
-  for (int s = 1; s < nn; ++s) {
+  for (int s = 1; s < n; ++s) {
     const bool g = w[s] > wp;
     pivot = g ? s : pivot;
     wp = g ? w[s] : wp;
   }
+  return pivot;
+}
+
+template <class S, int K, class Idx>
+inline void dqs_blend(const v4<S>* Q, const Idx* j, const S* w, int n, v4<S>& b0, v4<S>& be) {
+  const int nn = K > 0 ? K : n;
+  const int pivot = first_largest(w, nn);
   const v4<S> qp = Q[2 * static_cast<size_t>(j[pivot])];
   b0 = splat<S>(S(0));
   be = b0;
@@ -460,14 +467,7 @@ BBW_AVX2_INLINE int pivot_slot_avx2(const float* w, int kk) {
     mx = _mm256_max_ps(mx, _mm256_permute2f128_ps(mx, mx, 0x01));
     return __builtin_ctz(_mm256_movemask_ps(_mm256_cmp_ps(w8, mx, _CMP_EQ_OQ)) | 0x100) & 7;
   } else {
-    int pivot = 0;
-    float wp = w[0];
-    for (int s = 1; s < kk; ++s) {
-      const bool g = w[s] > wp;
-      pivot = g ? s : pivot;
-      wp = g ? w[s] : wp;
-    }
-    return pivot;
+    return first_largest(w, kk);
   }
 }
 
