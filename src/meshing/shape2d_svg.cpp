@@ -331,9 +331,21 @@ class SvgReader {
 
   // Cubic Bezier in document space: subdivide until both inner control points lie within
   // tol of the chord (the curve is in their convex hull, so it is within tol too).
-  void cubic(std::vector<Vec2>& out, Vec2 p0, Vec2 p1, Vec2 p2, Vec2 p3, int depth) const {
+  // Every flattened point is counted against one budget for the document, so a curve with
+  // huge coordinates (2^24 points per cubic at the tolerance) is an error, not minutes.
+  void spend(size_t n) {
+    if (n > points_left_)
+      fail(element_line_,
+           "curves need more than " + std::to_string(kMaxPoints) +
+               " points at the flattening tolerance (coordinates far larger than the "
+               "drawing?)");
+    points_left_ -= n;
+  }
+
+  void cubic(std::vector<Vec2>& out, Vec2 p0, Vec2 p1, Vec2 p2, Vec2 p3, int depth) {
     if (depth >= 24 || std::max(detail::segment_distance(p1, p0, p3),
                                 detail::segment_distance(p2, p0, p3)) <= tol_) {
+      spend(1);
       out.push_back(p3);
       return;
     }
@@ -346,7 +358,7 @@ class SvgReader {
   // Elliptical arc: centre (cx, cy), radii, x-axis rotation phi, from angle t0 by dt, in
   // local coordinates, mapped by m. Chord count from the sagitta of the largest radius.
   void arc(std::vector<Vec2>& out, const Affine& m, double cx, double cy, double rx, double ry,
-           double phi, double t0, double dt, bool include_start) const {
+           double phi, double t0, double dt, bool include_start) {
     const double r = std::max(rx, ry) * m.max_stretch();
     double step = kPi / 2;
     if (r > tol_) step = std::min(step, 2.0 * std::acos(1.0 - tol_ / r));
@@ -356,6 +368,7 @@ class SvgReader {
                   : want >= 1.0                  ? 100000
                                                  : 1;
     const double cp = std::cos(phi), sp = std::sin(phi);
+    spend(static_cast<size_t>(n) + 1);
     for (int i = include_start ? 0 : 1; i <= n; ++i) {
       const double t = t0 + dt * i / n;
       const double x = rx * std::cos(t), y = ry * std::sin(t);
@@ -366,6 +379,7 @@ class SvgReader {
   void emit_shape(const Element& el, const std::vector<Attr>& attrs) {
     const Affine& m = el.transform;
     const long line = el.line;
+    element_line_ = line;
     std::vector<Vec2> pts;
     if (el.name == "path") {
       if (const std::string* d = find(attrs, "d")) path(*d, m, line);
@@ -550,7 +564,7 @@ class SvgReader {
 
   // SVG's endpoint parameterisation to centre parameterisation (SVG 1.1, F.6.5-F.6.6).
   void arc_to(std::vector<Vec2>& pts, const Affine& m, Vec2 p0, Vec2 p1, double rx, double ry,
-              double phi, bool large, bool sweep) const {
+              double phi, bool large, bool sweep) {
     if (p0.x == p1.x && p0.y == p1.y) return;
     if (rx == 0 || ry == 0) {
       pts.push_back(m(p1));
@@ -579,6 +593,9 @@ class SvgReader {
 
   std::string file_, text_;
   double tol_;
+  static constexpr size_t kMaxPoints = 2000000;
+  size_t points_left_ = kMaxPoints;
+  long element_line_ = 0;  // of the element being flattened, for errors
   size_t counted_ = 0;
   long line_ = 1;
   std::vector<Eigen::MatrixXd> loops_;
