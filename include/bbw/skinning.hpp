@@ -10,6 +10,7 @@
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 #include <cstdint>
+#include <new>
 #include <vector>
 
 namespace bbw {
@@ -48,15 +49,35 @@ struct TopK {
 TopK truncate_top_k(const Eigen::MatrixXd& W, int k);
 
 // ---------------------------------------------------------------------------------------
+// Storage aligned to 64 bytes (a cache line, an AVX-512 register), for the arrays the
+// skinning kernels stream: a 64-byte load that straddles two lines costs the streaming
+// kernels about 10% of their speed.
+template <class T>
+struct CacheAlignedAllocator {
+  using value_type = T;
+  static constexpr std::align_val_t kAlign{64};
+  CacheAlignedAllocator() = default;
+  template <class U>
+  CacheAlignedAllocator(const CacheAlignedAllocator<U>&) noexcept {}
+  T* allocate(std::size_t n) { return static_cast<T*>(::operator new(n * sizeof(T), kAlign)); }
+  void deallocate(T* p, std::size_t) noexcept { ::operator delete(p, kAlign); }
+  template <class U>
+  bool operator==(const CacheAlignedAllocator<U>&) const noexcept {
+    return true;
+  }
+};
+template <class T>
+using CacheAlignedVector = std::vector<T, CacheAlignedAllocator<T>>;
+
 // Fixed-k influences, the streaming layout: per vertex v, k handle indices J[v*k + s]
-// (uint16) and k weights W[v*k + s] (Scalar), contiguous. Empty slots hold index 0 and
-// weight 0, so kernels never branch on them. At most 65,535 handles.
+// (uint16) and k weights W[v*k + s] (Scalar), contiguous, cache-line aligned. Empty slots
+// hold index 0 and weight 0, so kernels never branch on them. At most 65,535 handles.
 template <class Scalar>
 struct FixedInfluences {
   int k = 0;
   int num_handles = 0;
-  std::vector<std::uint16_t> J;  // #V*k
-  std::vector<Scalar> W;         // #V*k
+  CacheAlignedVector<std::uint16_t> J;  // #V*k
+  CacheAlignedVector<Scalar> W;         // #V*k
   Eigen::Index rows() const { return k > 0 ? static_cast<Eigen::Index>(W.size()) / k : 0; }
 };
 

@@ -719,14 +719,20 @@ std::vector<Dual8> dual_table_avx2(const std::vector<v4<float>>& Q) {
   return D;
 }
 
-// S[a * m + b] = -Q_b where q0_a . q0_b < 0, else Q_b: handle b's dual quaternion with the
-// sign DQS gives it when handle a is the pivot, the dot product rounded as in dqs_blend.
+// Whether DQS flips handle b's sign when handle a is the pivot (the dot product of their q0
+// rounded as in dqs_blend).
+bool flips_sign(const std::vector<v4<float>>& Q, int a, int b) {
+  const v4<float> d = Q[2 * static_cast<size_t>(b)] * Q[2 * static_cast<size_t>(a)];
+  return (d[0] + d[2]) + (d[1] + d[3]) < 0.0f;
+}
+
+// S[a * m + b] = -Q_b where flips_sign(a, b), else Q_b: handle b's dual quaternion with the
+// sign DQS gives it when handle a is the pivot.
 std::vector<Dual8> signed_table(const std::vector<v4<float>>& Q, int m) {
   std::vector<Dual8> S(static_cast<size_t>(m) * m);
   for (int a = 0; a < m; ++a)
     for (int b = 0; b < m; ++b) {
-      const v4<float> d = Q[2 * static_cast<size_t>(b)] * Q[2 * static_cast<size_t>(a)];
-      const float sg = (d[0] + d[2]) + (d[1] + d[3]) < 0.0f ? -1.0f : 1.0f;
+      const float sg = flips_sign(Q, a, b) ? -1.0f : 1.0f;
       Dual8& e = S[static_cast<size_t>(a) * m + b];
       for (int c = 0; c < 4; ++c) {
         e.q[c] = sg * Q[2 * static_cast<size_t>(b)][c];
@@ -739,10 +745,12 @@ std::vector<Dual8> signed_table(const std::vector<v4<float>>& Q, int m) {
 // ---------------------------------------------------------------------------------------
 // AVX-512 kernel for LBS (float; avx512f, with AVX2 + FMA). A handle's padded affine
 // matrix is one zmm register, so a slot is one load and one FMA; masked loads and stores take
-// the ragged ends without copies or reads past the arrays. (DQS at this level runs dqs_avx2.)
+// the ragged ends without copies or reads past the arrays. (DQS at this level: the register
+// kernel below for k = 4 and at most 32 handles, else dqs_avx2.)
 
 #define BBW_AVX512 __attribute__((target("avx512f,avx2,fma")))
 #define BBW_AVX512_INLINE __attribute__((target("avx512f,avx2,fma"), always_inline)) inline
+#define BBW_AVX512_LAMBDA __attribute__((target("avx512f,avx2,fma"), always_inline))
 
 // The blended table entry of one vertex (rows [R0 | R1 | R2 | 0], affine_rows_avx512): per
 // slot one 512-bit load and one FMA with the weight broadcast from memory.
@@ -837,7 +845,7 @@ std::vector<Affine16> affine_rows_avx512(const std::vector<v4<float>>& M) {
   return A;
 }
 
-// LBS over [v0, v1), 4 vertices per step. Masked loads and stores are slow on this Zen 4 (the
+// LBS over [v0, v1), 4 vertices per step. Masked loads and stores are slow on this Zen 5 (the
 // whole LBS took about 40% longer with a masked load and store per group), so only the last
 // groups of a block use them.
 template <int Dim, int K>
@@ -848,6 +856,318 @@ BBW_AVX512 void lbs_avx512(const Affine16* M, const float* V, const std::uint16_
   for (; v + 8 <= v1; v += 4) lbs4_avx512<Dim, K>(M, V, J, W, kk, U, v, 4, true);
   for (; v + 4 <= v1; v += 4) lbs4_avx512<Dim, K>(M, V, J, W, kk, U, v, 4, false);
   if (v < v1) lbs4_avx512<Dim, K>(M, V, J, W, kk, U, v, static_cast<int>(v1 - v), false);
+}
+
+// Register-table kernels (k = 4, at most 32 handles), 16 vertices per step, one vertex per
+// lane: a table entry of every handle sits in two zmm and is fetched for 16 vertices by one
+// permutation per entry and slot. The row kernel above is bound by its loads (a table row
+// and a weight broadcast per influence); these by their permutations and FMAs: on Zen 5, LBS
+// in cache 1.2 against 1.6 ns a vertex, DQS about half the time of dqs_avx2. A permutation
+// reads only the low 5 bits of an index, so no index can reach outside the table: the
+// largest one is returned for the caller to check after the fact instead of in a pass of its
+// own. Short groups (the head up to the peel, the tail) take masked loads and stores, so
+// every vertex goes through the same arithmetic whatever the alignment, blocks or threads.
+
+constexpr int kRegisterHandles = 32;
+
+// Entries of handles 0..31 (zero-padded): LBS e[r * 4 + c] = entry (r, c) of the affine
+// matrix, c = 0..Dim-1 the linear part, c = Dim the translation; DQS e[0..7] = q0 (w x y z),
+// qe (w x y z), and neg[a] bit b set where DQS flips handle b's sign for pivot a.
+struct alignas(64) RegisterTable {
+  float e[12][kRegisterHandles];
+  std::uint32_t neg[kRegisterHandles];
+};
+
+RegisterTable lbs_register_table(const std::vector<Affine16>& rows, int dim) {
+  RegisterTable R{};
+  const int col[4] = {0, 1, dim == 3 ? 2 : 3, 3};
+  for (int r = 0; r < dim; ++r)
+    for (int c = 0; c <= dim; ++c)
+      for (size_t j = 0; j < rows.size(); ++j) R.e[4 * r + c][j] = rows[j].c[4 * r + col[c]];
+  return R;
+}
+
+// From the DQS table (dual_quaternion_table: q0, qe per handle), signs as signed_table's.
+RegisterTable dqs_register_table(const std::vector<v4<float>>& Q, int m) {
+  RegisterTable R{};
+  for (int j = 0; j < m; ++j)
+    for (int c = 0; c < 8; ++c) R.e[c][j] = Q[2 * static_cast<size_t>(j) + c / 4][c % 4];
+  for (int a = 0; a < m; ++a)
+    for (int b = 0; b < m; ++b)
+      if (flips_sign(Q, a, b)) R.neg[a] |= 1u << b;
+  return R;
+}
+
+BBW_AVX512_INLINE __m512 register_entry(const RegisterTable& R, int e, int half) {
+  return _mm512_load_ps(R.e[e] + 16 * half);
+}
+
+// Register q (16 lanes of 32 bits) of a run of n 32-bit values at p: whole (Full) or
+// masked to the values that exist, so that a short group reads and writes nothing past them.
+template <bool Full>
+BBW_AVX512_INLINE __m512 load_lanes(const void* p, int n, int q) {
+  const float* f = static_cast<const float*>(p) + 16 * q;
+  return Full ? _mm512_loadu_ps(f) : _mm512_maskz_loadu_ps(first_lanes(n - 16 * q), f);
+}
+template <bool Full>
+BBW_AVX512_INLINE void store_lanes(float* p, int n, int q, __m512 x) {
+  if (Full)
+    _mm512_storeu_ps(p + 16 * q, x);
+  else
+    _mm512_mask_storeu_ps(p + 16 * q, first_lanes(n - 16 * q), x);
+}
+
+// A group's lanes hold its 16 vertices in the order sigma(4 L + e) = 4 e + L (lane L of
+// 128 bits, element e): the order an in-lane 4 by 4 transposition (unpacks) leaves the
+// weights in, cheaper than the cross-lane permutations the natural order needs. Indices and
+// coordinates are permuted to match; every lane is computed alike, so the order is invisible
+// outside the group.
+
+// Weights and indices of the c <= 16 vertices from v (c = 16 when Full), slot-major: w[s],
+// j[s] slot s of each; the lanes of missing vertices hold weight 0 and index 0.
+template <bool Full>
+BBW_AVX512_INLINE void load_slots16(const float* W, const std::uint16_t* J, Eigen::Index v, int c,
+                                    __m512 (&w)[4], __m512i (&j)[4], __m512i& top) {
+  const float* p = W + 4 * v;
+  for (int q = 0; q < 4; ++q) w[q] = load_lanes<Full>(p, 4 * c, q);  // vertices 4q .. 4q+3
+  transpose4_lanes(w[0], w[1], w[2], w[3]);
+  // The 4 indices of a vertex are two 32-bit words, (slot 0 | slot 1 << 16) and slots 2, 3.
+  const __m512i q0 = _mm512_castps_si512(load_lanes<Full>(J + 4 * v, 2 * c, 0));
+  const __m512i q1 = _mm512_castps_si512(load_lanes<Full>(J + 4 * v, 2 * c, 1));
+  const __m512i s01 = _mm512_permutex2var_epi32(
+      q0, _mm512_setr_epi32(0, 8, 16, 24, 2, 10, 18, 26, 4, 12, 20, 28, 6, 14, 22, 30), q1);
+  const __m512i s23 = _mm512_permutex2var_epi32(
+      q0, _mm512_setr_epi32(1, 9, 17, 25, 3, 11, 19, 27, 5, 13, 21, 29, 7, 15, 23, 31), q1);
+  const __m512i low16 = _mm512_set1_epi32(0xFFFF);
+  j[0] = _mm512_and_si512(s01, low16);
+  j[1] = _mm512_srli_epi32(s01, 16);
+  j[2] = _mm512_and_si512(s23, low16);
+  j[3] = _mm512_srli_epi32(s23, 16);
+  top = _mm512_max_epu32(
+      top, _mm512_max_epu32(_mm512_max_epu32(j[0], j[1]), _mm512_max_epu32(j[2], j[3])));
+}
+
+// Coordinates of the count <= 16 vertices from v, one register each (x[2] = 0 in 2D).
+template <int Dim, bool Full>
+BBW_AVX512_INLINE void load_points16(const float* V, Eigen::Index v, int count, __m512 (&x)[3]) {
+  const float* p = V + Dim * v;
+  if constexpr (Dim == 3) {
+    const __m512 p0 = load_lanes<Full>(p, 3 * count, 0), p1 = load_lanes<Full>(p, 3 * count, 1),
+                 p2 = load_lanes<Full>(p, 3 * count, 2);
+    // Lanes from p0 | p1 first, then the rest from p2.
+    const __m512i a[3] = {_mm512_setr_epi32(0, 12, 24, 0, 3, 15, 27, 0, 6, 18, 30, 0, 9, 21, 0, 0),
+                          _mm512_setr_epi32(1, 13, 25, 0, 4, 16, 28, 0, 7, 19, 31, 0, 10, 22, 0, 0),
+                          _mm512_setr_epi32(2, 14, 26, 0, 5, 17, 29, 0, 8, 20, 0, 0, 11, 23, 0, 0)};
+    const __m512i b[3] = {
+        _mm512_setr_epi32(0, 1, 2, 20, 4, 5, 6, 23, 8, 9, 10, 26, 12, 13, 17, 29),
+        _mm512_setr_epi32(0, 1, 2, 21, 4, 5, 6, 24, 8, 9, 10, 27, 12, 13, 18, 30),
+        _mm512_setr_epi32(0, 1, 2, 22, 4, 5, 6, 25, 8, 9, 16, 28, 12, 13, 19, 31)};
+    for (int c = 0; c < 3; ++c)
+      x[c] = _mm512_permutex2var_ps(_mm512_permutex2var_ps(p0, a[c], p1), b[c], p2);
+  } else {
+    const __m512 p0 = load_lanes<Full>(p, 2 * count, 0), p1 = load_lanes<Full>(p, 2 * count, 1);
+    x[0] = _mm512_permutex2var_ps(
+        p0, _mm512_setr_epi32(0, 8, 16, 24, 2, 10, 18, 26, 4, 12, 20, 28, 6, 14, 22, 30), p1);
+    x[1] = _mm512_permutex2var_ps(
+        p0, _mm512_setr_epi32(1, 9, 17, 25, 3, 11, 19, 27, 5, 13, 21, 29, 7, 15, 23, 31), p1);
+    x[2] = _mm512_setzero_ps();
+  }
+}
+
+// The inverse of load_points16.
+template <int Dim, bool Full>
+BBW_AVX512_INLINE void store_points16(float* U, Eigen::Index v, int c, const __m512 (&y)[3]) {
+  float* p = U + Dim * v;
+  if constexpr (Dim == 3) {
+    // Output register q holds floats 16q .. 16q+15 of x0 y0 z0 x1 ...: x and y first (z lanes
+    // left), then z.
+    const __m512i a[3] = {
+        _mm512_setr_epi32(0, 16, 0, 4, 20, 0, 8, 24, 0, 12, 28, 0, 1, 17, 0, 5),
+        _mm512_setr_epi32(21, 0, 9, 25, 0, 13, 29, 0, 2, 18, 0, 6, 22, 0, 10, 26),
+        _mm512_setr_epi32(0, 14, 30, 0, 3, 19, 0, 7, 23, 0, 11, 27, 0, 15, 31, 0)};
+    const __m512i b[3] = {
+        _mm512_setr_epi32(0, 1, 16, 3, 4, 20, 6, 7, 24, 9, 10, 28, 12, 13, 17, 15),
+        _mm512_setr_epi32(0, 21, 2, 3, 25, 5, 6, 29, 8, 9, 18, 11, 12, 22, 14, 15),
+        _mm512_setr_epi32(26, 1, 2, 30, 4, 5, 19, 7, 8, 23, 10, 11, 27, 13, 14, 31)};
+    for (int q = 0; q < 3; ++q)
+      store_lanes<Full>(
+          p, 3 * c, q,
+          _mm512_permutex2var_ps(_mm512_permutex2var_ps(y[0], a[q], y[1]), b[q], y[2]));
+  } else {
+    store_lanes<Full>(
+        p, 2 * c, 0,
+        _mm512_permutex2var_ps(
+            y[0], _mm512_setr_epi32(0, 16, 4, 20, 8, 24, 12, 28, 1, 17, 5, 21, 9, 25, 13, 29),
+            y[1]));
+    store_lanes<Full>(
+        p, 2 * c, 1,
+        _mm512_permutex2var_ps(
+            y[0], _mm512_setr_epi32(2, 18, 6, 22, 10, 26, 14, 30, 3, 19, 7, 23, 11, 27, 15, 31),
+            y[1]));
+  }
+}
+
+BBW_AVX512_INLINE std::uint32_t max_lane(const __m512i& top) {
+  alignas(64) std::uint32_t lanes[16];  // (not _mm512_reduce_max_epu32: GCC 12 bug 105593)
+  _mm512_store_si512(lanes, top);
+  return *std::max_element(lanes, lanes + 16);
+}
+
+// The cache lines of vertices v + kAhead .. v + kAhead + 15 in every array: with both cores
+// computing, the hardware prefetcher alone left LBS about 10% short of overlapping its
+// arithmetic with the memory traffic (1.2M vertices, 2 threads). A prefetch does not fault, so
+// the lines past the ends need no test.
+template <int Dim>
+BBW_AVX512_INLINE void prefetch_ahead16(const float* V, const std::uint16_t* J, const float* W,
+                                        const float* U, Eigen::Index v) {
+  constexpr Eigen::Index kAhead = 256;
+  auto fetch = [](const void* p) { _mm_prefetch(static_cast<const char*>(p), _MM_HINT_T0); };
+  const Eigen::Index f = v + kAhead;
+  for (int l = 0; l < 4; ++l) fetch(W + 4 * f + 16 * l);
+  for (int l = 0; l < 2; ++l) fetch(J + 4 * f + 32 * l);
+  for (int l = 0; l < Dim; ++l) fetch(V + Dim * f + 16 * l);
+  for (int l = 0; l < Dim; ++l) fetch(U + Dim * f + 16 * l);
+}
+
+// How many vertices from v0 to leave to the row kernels so that the register kernel's 64-byte
+// accesses start on cache lines in as many of its streams as possible (per 16 vertices: 4
+// lines of W, 3 of V, 3 of U, 2 of J). Every block of 8,192 vertices gets the same peel, so
+// the split between the kernels does not depend on the thread count.
+template <int Dim>
+Eigen::Index register_peel(const float* V, const std::uint16_t* J, const float* W, const float* U,
+                           Eigen::Index v0) {
+  auto on_line = [](const void* p) { return reinterpret_cast<std::uintptr_t>(p) % 64 == 0; };
+  Eigen::Index best = 0;
+  int best_lines = -1;
+  for (Eigen::Index k = 0; k < 16; ++k) {
+    const Eigen::Index v = v0 + k;
+    const int lines = 4 * on_line(W + 4 * v) + Dim * on_line(V + Dim * v) +
+                      Dim * on_line(U + Dim * v) + 2 * on_line(J + 4 * v);
+    if (lines > best_lines) {
+      best = k;
+      best_lines = lines;
+    }
+  }
+  return best;
+}
+
+// Runs group(Full, v, c) over [v0, v1): a short group first up to the peel (register_peel),
+// then whole groups of 16, then the rest. Every vertex is computed alike in any group, so the
+// result does not depend on the peel, the blocks or the threads.
+template <int Dim, class Group>
+BBW_AVX512_INLINE void register_groups(const float* V, const std::uint16_t* J, const float* W,
+                                       const float* U, Eigen::Index v0, Eigen::Index v1,
+                                       Group&& group) {
+  const Eigen::Index head = std::min(v1 - v0, register_peel<Dim>(V, J, W, U, v0));
+  Eigen::Index v = v0;
+  if (head > 0) group(std::false_type{}, v, static_cast<int>(head));
+  v += head;
+  for (; v + 16 <= v1; v += 16) {
+    prefetch_ahead16<Dim>(V, J, W, U, v);
+    group(std::true_type{}, v, 16);
+  }
+  if (v < v1) group(std::false_type{}, v, static_cast<int>(v1 - v));
+}
+
+// LBS over [v0, v1): row r of a vertex is the sum over slots of w_s (A_r(h_s) x + t_r(h_s)).
+// Returns the largest index met (for the caller to check).
+template <int Dim>
+BBW_AVX512 std::uint32_t lbs_registers_avx512(const RegisterTable& R, const float* V,
+                                              const std::uint16_t* J, const float* W, float* U,
+                                              Eigen::Index v0, Eigen::Index v1) {
+  __m512 lo[Dim][Dim + 1], hi[Dim][Dim + 1];
+  for (int r = 0; r < Dim; ++r)
+    for (int c = 0; c <= Dim; ++c) {
+      lo[r][c] = register_entry(R, 4 * r + c, 0);
+      hi[r][c] = register_entry(R, 4 * r + c, 1);
+    }
+  __m512i top = _mm512_setzero_si512();
+  register_groups<Dim>(V, J, W, U, v0, v1, [&](auto full, Eigen::Index v, int n) BBW_AVX512_LAMBDA {
+    constexpr bool Full = decltype(full)::value;
+    __m512 w[4], x[3], y[3];
+    __m512i j[4];
+    load_slots16<Full>(W, J, v, n, w, j, top);
+    load_points16<Dim, Full>(V, v, n, x);
+    for (int r = 0; r < Dim; ++r) {
+      __m512 acc = _mm512_setzero_ps();
+      for (int s = 0; s < 4; ++s) {
+        __m512 t = _mm512_permutex2var_ps(lo[r][Dim], j[s], hi[r][Dim]);
+        for (int c = Dim - 1; c >= 0; --c)
+          t = _mm512_fmadd_ps(_mm512_permutex2var_ps(lo[r][c], j[s], hi[r][c]), x[c], t);
+        acc = _mm512_fmadd_ps(w[s], t, acc);
+      }
+      y[r] = acc;
+    }
+    store_points16<Dim, Full>(U, v, n, y);
+  });
+  return max_lane(top);
+}
+
+// DQS over [v0, v1) (Kavan et al. 2008, as dqs_group, one vertex per lane): signs aligned to
+// the first largest weight's handle by the neg bit table, the blend normalised by an exact
+// square root. Returns the largest index met.
+template <int Dim>
+BBW_AVX512 std::uint32_t dqs_registers_avx512(const RegisterTable& R, const float* V,
+                                              const std::uint16_t* J, const float* W, float* U,
+                                              Eigen::Index v0, Eigen::Index v1) {
+  __m512 lo[8], hi[8];
+  for (int c = 0; c < 8; ++c) {
+    lo[c] = register_entry(R, c, 0);
+    hi[c] = register_entry(R, c, 1);
+  }
+  const __m512i neg_lo = _mm512_load_si512(R.neg), neg_hi = _mm512_load_si512(R.neg + 16);
+  const __m512i one = _mm512_set1_epi32(1);
+  const __m512 zero = _mm512_setzero_ps();
+  __m512i top = _mm512_setzero_si512();
+  register_groups<Dim>(V, J, W, U, v0, v1, [&](auto full, Eigen::Index v, int n) BBW_AVX512_LAMBDA {
+    constexpr bool Full = decltype(full)::value;
+    __m512 w[4], x[3], y[3];
+    __m512i j[4];
+    load_slots16<Full>(W, J, v, n, w, j, top);
+    __m512 best = w[0];
+    __m512i pivot = j[0];
+    for (int s = 1; s < 4; ++s) {
+      const __mmask16 g = _mm512_cmp_ps_mask(w[s], best, _CMP_GT_OQ);
+      best = _mm512_mask_mov_ps(best, g, w[s]);
+      pivot = _mm512_mask_mov_epi32(pivot, g, j[s]);
+    }
+    const __m512i row = _mm512_permutex2var_epi32(neg_lo, pivot, neg_hi);
+    __m512 b[8];
+    for (int c = 0; c < 8; ++c) b[c] = zero;
+    for (int s = 0; s < 4; ++s) {
+      const __mmask16 flip = _mm512_test_epi32_mask(_mm512_srlv_epi32(row, j[s]), one);
+      const __m512 ws = _mm512_mask_sub_ps(w[s], flip, zero, w[s]);
+      for (int c = 0; c < 8; ++c)
+        b[c] = _mm512_fmadd_ps(ws, _mm512_permutex2var_ps(lo[c], j[s], hi[c]), b[c]);
+    }
+    const __m512 n2 = _mm512_fmadd_ps(
+        b[0], b[0],
+        _mm512_fmadd_ps(b[1], b[1], _mm512_fmadd_ps(b[2], b[2], _mm512_mul_ps(b[3], b[3]))));
+    // (Lanes past n: 0 / 0, never stored.)
+    const __m512 inv = _mm512_div_ps(_mm512_set1_ps(1.0f), _mm512_sqrt_ps(n2));
+    const __m512 qw = _mm512_mul_ps(b[0], inv), ew = _mm512_mul_ps(b[4], inv);
+    const __m512 q[3] = {_mm512_mul_ps(b[1], inv), _mm512_mul_ps(b[2], inv),
+                         _mm512_mul_ps(b[3], inv)};
+    const __m512 e[3] = {_mm512_mul_ps(b[5], inv), _mm512_mul_ps(b[6], inv),
+                         _mm512_mul_ps(b[7], inv)};
+    load_points16<Dim, Full>(V, v, n, x);
+    // a = q x p + w p; p' = p + 2 (q x a + w e - ew q + q x e), component c from c+1, c+2.
+    __m512 a[3];
+    for (int c = 0; c < 3; ++c) {
+      const int c1 = (c + 1) % 3, c2 = (c + 2) % 3;
+      a[c] = _mm512_fmadd_ps(qw, x[c], _mm512_fmsub_ps(q[c1], x[c2], _mm512_mul_ps(q[c2], x[c1])));
+    }
+    for (int c = 0; c < Dim; ++c) {
+      const int c1 = (c + 1) % 3, c2 = (c + 2) % 3;
+      const __m512 cross_a = _mm512_fmsub_ps(q[c1], a[c2], _mm512_mul_ps(q[c2], a[c1]));
+      const __m512 cross_e = _mm512_fmsub_ps(q[c1], e[c2], _mm512_mul_ps(q[c2], e[c1]));
+      const __m512 t = _mm512_add_ps(_mm512_add_ps(cross_a, cross_e),
+                                     _mm512_fmsub_ps(qw, e[c], _mm512_mul_ps(ew, q[c])));
+      y[c] = _mm512_fmadd_ps(_mm512_set1_ps(2.0f), t, x[c]);
+    }
+    store_points16<Dim, Full>(U, v, n, y);
+  });
+  return max_lane(top);
 }
 
 #endif  // BBW_SKIN_AVX2
@@ -886,15 +1206,26 @@ void run_fixed(bool dual, int level, const S* V, const FixedInfluences<S>& I,
                                                 ? signed_table(table, m)
                                                 : std::vector<Dual8>();
         const Dual8* sp = signed_q.empty() ? nullptr : signed_q.data();
+        const bool registers = level == 2 && K == 4 && m <= kRegisterHandles;
+        const RegisterTable R = registers ? dqs_register_table(table, m) : RegisterTable{};
         for_blocks(I.rows(), threads, [&](Eigen::Index v0, Eigen::Index v1) {
-          // Both levels: an AVX-512 DQS (16 vertices per register, two blends per register)
-          // measured slower on this Zen 4 than this one, whose 256-bit blends are native there.
+          if (registers) {
+            if (dqs_registers_avx512<Dim>(R, V, J, W, U, v0, v1) >= std::uint32_t(m)) bad = true;
+            return;
+          }
+          // An AVX-512 DQS with one blend per 128-bit lane measured slower than this one.
           if (check_avx2(v0, v1)) dqs_avx2<Dim, K>(Q.data(), sp, m, V, J, W, k, U, v0, v1);
         });
       } else {
         const std::vector<Affine16> M =
             level == 2 ? affine_rows_avx512(table) : affine_table_avx2(table);
+        const bool registers = level == 2 && K == 4 && m <= kRegisterHandles;
+        const RegisterTable R = registers ? lbs_register_table(M, Dim) : RegisterTable{};
         for_blocks(I.rows(), threads, [&](Eigen::Index v0, Eigen::Index v1) {
+          if (registers) {
+            if (lbs_registers_avx512<Dim>(R, V, J, W, U, v0, v1) >= std::uint32_t(m)) bad = true;
+            return;
+          }
           if (!check_avx2(v0, v1)) return;
           if (level == 2)
             lbs_avx512<Dim, K>(M.data(), V, J, W, k, U, v0, v1);
@@ -1161,6 +1492,16 @@ BBW_AVX2 void stream_avx2_3d_k4(const float* V, const std::uint16_t* J, const fl
   const __m256i x2 = _mm256_setr_epi32(5, 5, 6, 6, 6, 7, 7, 7);
   Eigen::Index v = v0;
   for (; v + 8 <= v1; v += 8) {
+    {
+      const Eigen::Index f = v + 256;
+      _mm_prefetch(reinterpret_cast<const char*>(W + 4 * f), _MM_HINT_T0);
+      _mm_prefetch(reinterpret_cast<const char*>(W + 4 * f + 16), _MM_HINT_T0);
+      _mm_prefetch(reinterpret_cast<const char*>(J + 4 * f), _MM_HINT_T0);
+      _mm_prefetch(reinterpret_cast<const char*>(V + 3 * f), _MM_HINT_T0);
+      _mm_prefetch(reinterpret_cast<const char*>(V + 3 * f + 16), _MM_HINT_T0);
+      _mm_prefetch(reinterpret_cast<const char*>(U + 3 * f), _MM_HINT_T0);
+      _mm_prefetch(reinterpret_cast<const char*>(U + 3 * f + 16), _MM_HINT_T0);
+    }
     // Per-vertex sums of 4 weights and of 4 indices: two horizontal adds per 128-bit half
     // give the 8 vertices as (0 2 4 6 | 1 3 5 7), then one permutation.
     const float* w = W + 4 * v;

@@ -1,7 +1,9 @@
 // The fixed-k skinning kernels, each of them (portable and, where the CPU has them, AVX2 +
 // FMA and AVX-512) against a scalar double reference computed from the same float inputs: 2D and
 // 3D, k = 1 to 12 (4 and 8 have compile-time kernels), vertex counts that are not multiples of 4, 8
-// or 16, several blocks and threads, empty slots, ties and nearly antipodal handles.
+// or 16, several blocks and threads, empty slots, ties and nearly antipodal handles; 32
+// handles (AVX-512 with k = 4 takes its register-table kernels, all 32 entries used) and 40
+// (its row kernel).
 #include <gtest/gtest.h>
 
 #include <Eigen/Geometry>
@@ -172,45 +174,47 @@ TEST(PoseSkinKernels, LbsFloatMatchesReference) {
   for (SkinKernel kernel : kernels())
     for (int dim : {2, 3})
       for (int k : {1, 2, 3, 4, 5, 7, 8, 9, 12})
-        for (long n : kSizes) {
-          const int m = 23;
-          const auto V = random_positions<float>(n, dim, 100 + k);
-          const auto I = random_influences<float>(n, k, m, 200 + k);
-          const Pose T = random_pose(m, dim, /*rigid=*/false, 300 + k);
-          const Eigen::MatrixXd ref = reference_lbs(V, I, T);
-          bbw::PointsT<float> U1, U2;
-          bbw::detail::skin_fixed_with(kernel, false, V, I, T, U1, 1);
-          bbw::detail::skin_fixed_with(kernel, false, V, I, T, U2, 2);
-          EXPECT_LE(max_error(U1, ref), 1e-5)
-              << name(kernel) << " dim " << dim << " k " << k << " n " << n;
-          EXPECT_EQ(max_error(U2, U1.cast<double>()), 0.0)
-              << name(kernel) << " dim " << dim << " k " << k << " n " << n;
-        }
+        for (long n : kSizes)
+          for (int m : {32, 40}) {  // 40: past the register tables (k = 4 only)
+            if (m == 40 && k != 4) continue;
+            const auto V = random_positions<float>(n, dim, 100 + k);
+            const auto I = random_influences<float>(n, k, m, 200 + k);
+            const Pose T = random_pose(m, dim, /*rigid=*/false, 300 + k);
+            const Eigen::MatrixXd ref = reference_lbs(V, I, T);
+            bbw::PointsT<float> U1, U2;
+            bbw::detail::skin_fixed_with(kernel, false, V, I, T, U1, 1);
+            bbw::detail::skin_fixed_with(kernel, false, V, I, T, U2, 2);
+            EXPECT_LE(max_error(U1, ref), 1e-5)
+                << name(kernel) << " dim " << dim << " k " << k << " n " << n << " m " << m;
+            EXPECT_EQ(max_error(U2, U1.cast<double>()), 0.0)
+                << name(kernel) << " dim " << dim << " k " << k << " n " << n << " m " << m;
+          }
 }
 
 TEST(PoseSkinKernels, DqsFloatMatchesReference) {
   for (SkinKernel kernel : kernels())
     for (int dim : {2, 3})
       for (int k : {1, 2, 3, 4, 5, 7, 8, 9, 12})
-        for (long n : kSizes) {
-          const int m = 23;
-          const auto V = random_positions<float>(n, dim, 400 + k);
-          auto I = random_influences<float>(n, k, m, 500 + k);
-          if (k >= 2)
-            for (long v = 1; v < n; v += 5) {  // the nearly antipodal pair, in either order
-              I.J[v * k] = static_cast<std::uint16_t>(v % 2);
-              I.J[v * k + 1] = static_cast<std::uint16_t>(1 - v % 2);
-            }
-          const Pose T = random_pose(m, dim, /*rigid=*/true, 600 + k);
-          const Eigen::MatrixXd ref = reference_dqs(V, I, T);
-          bbw::PointsT<float> U1, U2;
-          bbw::detail::skin_fixed_with(kernel, true, V, I, T, U1, 1);
-          bbw::detail::skin_fixed_with(kernel, true, V, I, T, U2, 2);
-          EXPECT_LE(max_error(U1, ref), 2e-5)
-              << name(kernel) << " dim " << dim << " k " << k << " n " << n;
-          EXPECT_EQ(max_error(U2, U1.cast<double>()), 0.0)
-              << name(kernel) << " dim " << dim << " k " << k << " n " << n;
-        }
+        for (long n : kSizes)
+          for (int m : {32, 40}) {  // 40: past the register tables (k = 4 only)
+            if (m == 40 && k != 4) continue;
+            const auto V = random_positions<float>(n, dim, 400 + k);
+            auto I = random_influences<float>(n, k, m, 500 + k);
+            if (k >= 2)
+              for (long v = 1; v < n; v += 5) {  // the nearly antipodal pair, in either order
+                I.J[v * k] = static_cast<std::uint16_t>(v % 2);
+                I.J[v * k + 1] = static_cast<std::uint16_t>(1 - v % 2);
+              }
+            const Pose T = random_pose(m, dim, /*rigid=*/true, 600 + k);
+            const Eigen::MatrixXd ref = reference_dqs(V, I, T);
+            bbw::PointsT<float> U1, U2;
+            bbw::detail::skin_fixed_with(kernel, true, V, I, T, U1, 1);
+            bbw::detail::skin_fixed_with(kernel, true, V, I, T, U2, 2);
+            EXPECT_LE(max_error(U1, ref), 2e-5)
+                << name(kernel) << " dim " << dim << " k " << k << " n " << n << " m " << m;
+            EXPECT_EQ(max_error(U2, U1.cast<double>()), 0.0)
+                << name(kernel) << " dim " << dim << " k " << k << " n " << n << " m " << m;
+          }
 }
 
 TEST(PoseSkinKernels, DqsAlignsSignsToThePivot) {
@@ -361,15 +365,21 @@ TEST(PoseSkinKernels, StreamBaselineEachKernel) {
 }
 
 TEST(PoseSkinKernels, BadIndexIsCaughtByEachKernel) {
+  // One beyond the handles, one whose low 5 bits name a handle (the register-table kernels
+  // look up those bits only) and the largest; in a whole group of 16 vertices and in the
+  // ragged end.
   const auto V = random_positions<float>(100, 3, 1);
-  auto I = random_influences<float>(100, 4, 5, 2);
-  I.J[4 * 57 + 2] = 5;  // one beyond the handles
   const Pose T = random_pose(5, 3, /*rigid=*/true, 3);
   bbw::PointsT<float> U;
-  for (SkinKernel kernel : kernels())
-    for (bool dual : {false, true})
-      EXPECT_THROW(bbw::detail::skin_fixed_with(kernel, dual, V, I, T, U, 2), bbw::InvalidInput)
-          << name(kernel);
+  for (int v : {57, 98})
+    for (int bad : {5, 33, 65535}) {
+      auto I = random_influences<float>(100, 4, 5, 2);
+      I.J[4 * v + 2] = static_cast<std::uint16_t>(bad);
+      for (SkinKernel kernel : kernels())
+        for (bool dual : {false, true})
+          EXPECT_THROW(bbw::detail::skin_fixed_with(kernel, dual, V, I, T, U, 2), bbw::InvalidInput)
+              << name(kernel) << " vertex " << v << " index " << bad;
+    }
 }
 
 }  // namespace
