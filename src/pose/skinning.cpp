@@ -595,30 +595,24 @@ BBW_AVX2_INLINE void dqs_apply8_avx2(const float* B, const float* x, float* y) {
     py = _mm256_shuffle_ps(m0, m1, _MM_SHUFFLE(3, 1, 3, 1));
     pz = _mm256_setzero_ps();
   }
-  // a = q x p + w p ; p' = p + 2 (q x a + w e - ew q + q x e)
-  const __m256 ax = _mm256_fmadd_ps(w, px, _mm256_fmsub_ps(qy, pz, _mm256_mul_ps(qz, py)));
-  const __m256 ay = _mm256_fmadd_ps(w, py, _mm256_fmsub_ps(qz, px, _mm256_mul_ps(qx, pz)));
-  const __m256 az = _mm256_fmadd_ps(w, pz, _mm256_fmsub_ps(qx, py, _mm256_mul_ps(qy, px)));
+  // a = q x p + w p ; p' = p + 2 (q x a + w e - ew q + q x e), component i from i+1, i+2.
+  const __m256 q[3] = {qx, qy, qz}, e[3] = {ex, ey, ez}, p[3] = {px, py, pz};
   const __m256 two = _mm256_set1_ps(2.0f);
-  const __m256 ox =
-      _mm256_fmadd_ps(two,
-                      _mm256_add_ps(_mm256_add_ps(_mm256_fmsub_ps(qy, az, _mm256_mul_ps(qz, ay)),
-                                                  _mm256_fmsub_ps(w, ex, _mm256_mul_ps(ew, qx))),
-                                    _mm256_fmsub_ps(qy, ez, _mm256_mul_ps(qz, ey))),
-                      px);
-  const __m256 oy =
-      _mm256_fmadd_ps(two,
-                      _mm256_add_ps(_mm256_add_ps(_mm256_fmsub_ps(qz, ax, _mm256_mul_ps(qx, az)),
-                                                  _mm256_fmsub_ps(w, ey, _mm256_mul_ps(ew, qy))),
-                                    _mm256_fmsub_ps(qz, ex, _mm256_mul_ps(qx, ez))),
-                      py);
+  __m256 a3[3], o[3];
+  for (int i = 0; i < 3; ++i) {
+    const int i1 = (i + 1) % 3, i2 = (i + 2) % 3;
+    a3[i] = _mm256_fmadd_ps(w, p[i], _mm256_fmsub_ps(q[i1], p[i2], _mm256_mul_ps(q[i2], p[i1])));
+  }
+  for (int i = 0; i < Dim; ++i) {
+    const int i1 = (i + 1) % 3, i2 = (i + 2) % 3;
+    const __m256 cross_a = _mm256_fmsub_ps(q[i1], a3[i2], _mm256_mul_ps(q[i2], a3[i1]));
+    const __m256 cross_e = _mm256_fmsub_ps(q[i1], e[i2], _mm256_mul_ps(q[i2], e[i1]));
+    const __m256 we = _mm256_fmsub_ps(w, e[i], _mm256_mul_ps(ew, q[i]));
+    o[i] = _mm256_fmadd_ps(two, _mm256_add_ps(_mm256_add_ps(cross_a, we), cross_e), p[i]);
+  }
+  const __m256 ox = o[0], oy = o[1];
   if constexpr (Dim == 3) {
-    const __m256 oz =
-        _mm256_fmadd_ps(two,
-                        _mm256_add_ps(_mm256_add_ps(_mm256_fmsub_ps(qx, ay, _mm256_mul_ps(qy, ax)),
-                                                    _mm256_fmsub_ps(w, ez, _mm256_mul_ps(ew, qz))),
-                                      _mm256_fmsub_ps(qx, ey, _mm256_mul_ps(qy, ex))),
-                        pz);
+    const __m256 oz = o[2];
     const __m256 a = _mm256_shuffle_ps(ox, oy, _MM_SHUFFLE(2, 0, 2, 0));  // x0 x2 y0 y2
     const __m256 b = _mm256_shuffle_ps(oy, oz, _MM_SHUFFLE(3, 1, 3, 1));  // y1 y3 z1 z3
     const __m256 d = _mm256_shuffle_ps(oz, ox, _MM_SHUFFLE(3, 1, 2, 0));  // z0 z2 x1 x3
@@ -1161,8 +1155,8 @@ BBW_AVX512 std::uint32_t dqs_registers_avx512(const RegisterTable& R, const floa
       const int c1 = (c + 1) % 3, c2 = (c + 2) % 3;
       const __m512 cross_a = _mm512_fmsub_ps(q[c1], a[c2], _mm512_mul_ps(q[c2], a[c1]));
       const __m512 cross_e = _mm512_fmsub_ps(q[c1], e[c2], _mm512_mul_ps(q[c2], e[c1]));
-      const __m512 t = _mm512_add_ps(_mm512_add_ps(cross_a, cross_e),
-                                     _mm512_fmsub_ps(qw, e[c], _mm512_mul_ps(ew, q[c])));
+      const __m512 we = _mm512_fmsub_ps(qw, e[c], _mm512_mul_ps(ew, q[c]));
+      const __m512 t = _mm512_add_ps(_mm512_add_ps(cross_a, we), cross_e);  // as dqs_apply8_avx2
       y[c] = _mm512_fmadd_ps(_mm512_set1_ps(2.0f), t, x[c]);
     }
     store_points16<Dim, Full>(U, v, n, y);
