@@ -35,8 +35,10 @@ run_one() {
   local t="$1" bin="$build/fuzz/fuzz_$1" work="$build/work/$1" art="$build/artifacts/$1/"
   local log="$build/logs/$1.log"
   mkdir -p "$work" "$art"
-  # A fixed seed (FUZZ_SEED, default 1) makes a run reproducible, so a finding in CI can be
-  # replayed here; FUZZ_SEED=0 lets libFuzzer pick one.
+  # A fixed seed (FUZZ_SEED, default 1; 0 lets libFuzzer pick one) fixes where the mutations
+  # start, not the run: how many inputs the time allows depends on the machine, and even with
+  # -runs fixed two runs added different inputs here. A finding is replayed from its saved
+  # input (artifacts), not by rerunning.
   local opts=(-seed="${FUZZ_SEED:-1}" -timeout=10 -rss_limit_mb=2048 -malloc_limit_mb=1024 -max_len=8192
               -artifact_prefix="$art" -print_final_stats=1)
   if [ -d "tests/corpus/$t" ] && [ -n "$(ls -A "tests/corpus/$t")" ]; then

@@ -129,8 +129,9 @@ void dqs(const Eigen::MatrixXd& V, const SparseInfluences& I, const Pose& T, Eig
 // vertex (V's row, the k indices and k weights) and writes the bytes they write (U's row),
 // with a trivial combination instead of the transforms, over the same blocks and threads.
 // U(v, c) = V(v, c) + sum_s W_vs + (sum_s J_vs) (a value only the benchmark uses; to
-// rounding, since the vector kernels sum in another order). Vectorised like lbs, so that it
-// measures moving the bytes and not its own instructions.
+// rounding, since the vector kernels sum in another order). Vectorised like lbs (and, for
+// float k = 4 in 3D, prefetching as its fastest kernels do), so that it measures moving the
+// bytes and not its own instructions.
 template <class Scalar>
 void stream_baseline(const PointsT<Scalar>& V, const FixedInfluences<Scalar>& I, PointsT<Scalar>& U,
                      int threads = 0);
