@@ -170,51 +170,43 @@ double max_error(const bbw::PointsT<S>& U, const Eigen::MatrixXd& ref) {
 // several blocks of vertices with a ragged end.
 const long kSizes[] = {1, 3, 5, 7, 8, 9, 15, 16, 17, 33, 8192 * 2 + 13};
 
-TEST(PoseSkinKernels, LbsFloatMatchesReference) {
+// Every kernel, 2D and 3D, k = 1..12, every size, 32 handles and (k = 4, past the register
+// tables) 40: within tol of the reference on 1 thread, bit for bit the same on 2. DQS: a
+// rigid pose, and every fifth vertex on the nearly antipodal pair (handles 0, 1) in either
+// order.
+void check_against_reference(bool dual, double tol) {
+  const unsigned seed = dual ? 400 : 100;
   for (SkinKernel kernel : kernels())
     for (int dim : {2, 3})
       for (int k : {1, 2, 3, 4, 5, 7, 8, 9, 12})
         for (long n : kSizes)
-          for (int m : {32, 40}) {  // 40: past the register tables (k = 4 only)
+          for (int m : {32, 40}) {
             if (m == 40 && k != 4) continue;
-            const auto V = random_positions<float>(n, dim, 100 + k);
-            const auto I = random_influences<float>(n, k, m, 200 + k);
-            const Pose T = random_pose(m, dim, /*rigid=*/false, 300 + k);
-            const Eigen::MatrixXd ref = reference_lbs(V, I, T);
+            const auto V = random_positions<float>(n, dim, seed + k);
+            auto I = random_influences<float>(n, k, m, seed + 100 + k);
+            if (dual && k >= 2)
+              for (long v = 1; v < n; v += 5) {
+                I.J[v * k] = static_cast<std::uint16_t>(v % 2);
+                I.J[v * k + 1] = static_cast<std::uint16_t>(1 - v % 2);
+              }
+            const Pose T = random_pose(m, dim, /*rigid=*/dual, seed + 200 + k);
+            const Eigen::MatrixXd ref = dual ? reference_dqs(V, I, T) : reference_lbs(V, I, T);
             bbw::PointsT<float> U1, U2;
-            bbw::detail::skin_fixed_with(kernel, false, V, I, T, U1, 1);
-            bbw::detail::skin_fixed_with(kernel, false, V, I, T, U2, 2);
-            EXPECT_LE(max_error(U1, ref), 1e-5)
+            bbw::detail::skin_fixed_with(kernel, dual, V, I, T, U1, 1);
+            bbw::detail::skin_fixed_with(kernel, dual, V, I, T, U2, 2);
+            EXPECT_LE(max_error(U1, ref), tol)
                 << name(kernel) << " dim " << dim << " k " << k << " n " << n << " m " << m;
             EXPECT_EQ(max_error(U2, U1.cast<double>()), 0.0)
                 << name(kernel) << " dim " << dim << " k " << k << " n " << n << " m " << m;
           }
 }
 
+TEST(PoseSkinKernels, LbsFloatMatchesReference) {
+  check_against_reference(false, 1e-5);
+}
+
 TEST(PoseSkinKernels, DqsFloatMatchesReference) {
-  for (SkinKernel kernel : kernels())
-    for (int dim : {2, 3})
-      for (int k : {1, 2, 3, 4, 5, 7, 8, 9, 12})
-        for (long n : kSizes)
-          for (int m : {32, 40}) {  // 40: past the register tables (k = 4 only)
-            if (m == 40 && k != 4) continue;
-            const auto V = random_positions<float>(n, dim, 400 + k);
-            auto I = random_influences<float>(n, k, m, 500 + k);
-            if (k >= 2)
-              for (long v = 1; v < n; v += 5) {  // the nearly antipodal pair, in either order
-                I.J[v * k] = static_cast<std::uint16_t>(v % 2);
-                I.J[v * k + 1] = static_cast<std::uint16_t>(1 - v % 2);
-              }
-            const Pose T = random_pose(m, dim, /*rigid=*/true, 600 + k);
-            const Eigen::MatrixXd ref = reference_dqs(V, I, T);
-            bbw::PointsT<float> U1, U2;
-            bbw::detail::skin_fixed_with(kernel, true, V, I, T, U1, 1);
-            bbw::detail::skin_fixed_with(kernel, true, V, I, T, U2, 2);
-            EXPECT_LE(max_error(U1, ref), 2e-5)
-                << name(kernel) << " dim " << dim << " k " << k << " n " << n << " m " << m;
-            EXPECT_EQ(max_error(U2, U1.cast<double>()), 0.0)
-                << name(kernel) << " dim " << dim << " k " << k << " n " << n << " m " << m;
-          }
+  check_against_reference(true, 2e-5);
 }
 
 TEST(PoseSkinKernels, DqsAlignsSignsToThePivot) {
