@@ -1192,16 +1192,17 @@ void run_fixed(bool dual, int level, const S* V, const FixedInfluences<S>& I,
         return ok;
       };
       const int m = I.num_handles;
+      // The register-table kernels (AVX-512, k = 4, at most 32 handles) need no other table.
+      const bool registers = level == 2 && K == 4 && m <= kRegisterHandles;
       if (dual) {
-        const std::vector<Dual8> Q = dual_table_avx2(table);
+        const RegisterTable R = registers ? dqs_register_table(table, m) : RegisterTable{};
+        const std::vector<Dual8> Q = registers ? std::vector<Dual8>() : dual_table_avx2(table);
         // The signed table when it is small (m <= 90: at most 256 KiB, cache resident) and
         // cheap next to the vertices (m^2 entries).
-        const std::vector<Dual8> signed_q = m <= 90 && Eigen::Index(m) * m <= I.rows()
+        const std::vector<Dual8> signed_q = !registers && m <= 90 && Eigen::Index(m) * m <= I.rows()
                                                 ? signed_table(table, m)
                                                 : std::vector<Dual8>();
         const Dual8* sp = signed_q.empty() ? nullptr : signed_q.data();
-        const bool registers = level == 2 && K == 4 && m <= kRegisterHandles;
-        const RegisterTable R = registers ? dqs_register_table(table, m) : RegisterTable{};
         for_blocks(I.rows(), threads, [&](Eigen::Index v0, Eigen::Index v1) {
           if (registers) {
             if (dqs_registers_avx512<Dim>(R, V, J, W, U, v0, v1) >= std::uint32_t(m)) bad = true;
@@ -1213,7 +1214,6 @@ void run_fixed(bool dual, int level, const S* V, const FixedInfluences<S>& I,
       } else {
         const std::vector<Affine16> M =
             level == 2 ? affine_rows_avx512(table) : affine_table_avx2(table);
-        const bool registers = level == 2 && K == 4 && m <= kRegisterHandles;
         const RegisterTable R = registers ? lbs_register_table(M, Dim) : RegisterTable{};
         for_blocks(I.rows(), threads, [&](Eigen::Index v0, Eigen::Index v1) {
           if (registers) {
