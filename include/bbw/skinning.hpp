@@ -50,8 +50,8 @@ TopK truncate_top_k(const Eigen::MatrixXd& W, int k);
 
 // ---------------------------------------------------------------------------------------
 // Storage aligned to 64 bytes (a cache line, an AVX-512 register), for the arrays the
-// skinning kernels stream: a 64-byte load that straddles two lines costs the streaming
-// kernels about 10% of their speed.
+// skinning kernels stream: 64-byte loads that straddle two lines made the AVX-512 register
+// kernel 12-28% slower in a prototype.
 template <class T>
 struct CacheAlignedAllocator {
   using value_type = T;

@@ -1007,20 +1007,22 @@ BBW_AVX512_INLINE std::uint32_t max_lane(const __m512i& top) {
   return *std::max_element(lanes, lanes + 16);
 }
 
-// The cache lines of vertices v + kAhead .. v + kAhead + 15 in every array: with both cores
-// computing, the hardware prefetcher alone left LBS about 10% short of overlapping its
-// arithmetic with the memory traffic (1.2M vertices, 2 threads). A prefetch does not fault, so
-// the lines past the ends need no test.
-template <int Dim>
-BBW_AVX512_INLINE void prefetch_ahead16(const float* V, const std::uint16_t* J, const float* W,
-                                        const float* U, Eigen::Index v) {
-  constexpr Eigen::Index kAhead = 256;
-  auto fetch = [](const void* p) { _mm_prefetch(static_cast<const char*>(p), _MM_HINT_T0); };
-  const Eigen::Index f = v + kAhead;
-  for (int l = 0; l < 4; ++l) fetch(W + 4 * f + 16 * l);
-  for (int l = 0; l < 2; ++l) fetch(J + 4 * f + 32 * l);
-  for (int l = 0; l < Dim; ++l) fetch(V + Dim * f + 16 * l);
-  for (int l = 0; l < Dim; ++l) fetch(U + Dim * f + 16 * l);
+// Prefetches the cache lines of vertices v + 256 .. v + 256 + N - 1 in every array of the k = 4
+// layout (V and U Dim floats a vertex, J 4 indices, W 4 weights), for the register kernels
+// (N = 16) and the baseline (N = 8) alike: with both cores computing, the hardware
+// prefetcher alone measured up to about 10% slower (1.2M vertices, 2 threads). A prefetch
+// does not fault, so the lines past the ends need no test. (SSE: no target attribute.)
+template <int Dim, int N>
+inline void prefetch_ahead(const float* V, const std::uint16_t* J, const float* W, const float* U,
+                           Eigen::Index v) {
+  const Eigen::Index f = v + 256;
+  auto fetch = [](const void* p, int bytes) {
+    for (int b = 0; b < bytes; b += 64) _mm_prefetch(static_cast<const char*>(p) + b, _MM_HINT_T0);
+  };
+  fetch(W + 4 * f, 16 * N);
+  fetch(J + 4 * f, 8 * N);
+  fetch(V + Dim * f, 4 * Dim * N);
+  fetch(U + Dim * f, 4 * Dim * N);
 }
 
 // How many vertices from v0 to leave to the row kernels so that the register kernel's 64-byte
@@ -1057,7 +1059,7 @@ BBW_AVX512_INLINE void register_groups(const float* V, const std::uint16_t* J, c
   if (head > 0) group(std::false_type{}, v, static_cast<int>(head));
   v += head;
   for (; v + 16 <= v1; v += 16) {
-    prefetch_ahead16<Dim>(V, J, W, U, v);
+    prefetch_ahead<Dim, 16>(V, J, W, U, v);
     group(std::true_type{}, v, 16);
   }
   if (v < v1) group(std::false_type{}, v, static_cast<int>(v1 - v));
@@ -1486,16 +1488,7 @@ BBW_AVX2 void stream_avx2_3d_k4(const float* V, const std::uint16_t* J, const fl
   const __m256i x2 = _mm256_setr_epi32(5, 5, 6, 6, 6, 7, 7, 7);
   Eigen::Index v = v0;
   for (; v + 8 <= v1; v += 8) {
-    {
-      const Eigen::Index f = v + 256;
-      _mm_prefetch(reinterpret_cast<const char*>(W + 4 * f), _MM_HINT_T0);
-      _mm_prefetch(reinterpret_cast<const char*>(W + 4 * f + 16), _MM_HINT_T0);
-      _mm_prefetch(reinterpret_cast<const char*>(J + 4 * f), _MM_HINT_T0);
-      _mm_prefetch(reinterpret_cast<const char*>(V + 3 * f), _MM_HINT_T0);
-      _mm_prefetch(reinterpret_cast<const char*>(V + 3 * f + 16), _MM_HINT_T0);
-      _mm_prefetch(reinterpret_cast<const char*>(U + 3 * f), _MM_HINT_T0);
-      _mm_prefetch(reinterpret_cast<const char*>(U + 3 * f + 16), _MM_HINT_T0);
-    }
+    prefetch_ahead<3, 8>(V, J, W, U, v);
     // Per-vertex sums of 4 weights and of 4 indices: two horizontal adds per 128-bit half
     // give the 8 vertices as (0 2 4 6 | 1 3 5 7), then one permutation.
     const float* w = W + 4 * v;
