@@ -30,6 +30,11 @@ void add_solver_options(CLI::App* app, BbwOptions& opt, std::string& normalize,
                   "solution)")
       ->check(CLI::NonNegativeNumber)
       ->capture_default_str();
+  app->add_option("--admm-tol", opt.admm_tol,
+                  "a handle leaves ADMM once max |x - z| is below this (0: 1e-8 on tets, 1e-6 on "
+                  "triangles)")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
   app->add_option("--max-memory", max_memory,
                   "refuse, before factorising, a solve estimated to need more memory than this "
                   "(e.g. 8G; 0: no limit; default: the memory available now)");

@@ -31,8 +31,13 @@ struct BbwOptions {
   int threads = 0;     // worker threads over handles; 0: all hardware threads
   // At most this many (Anderson-accelerated) ADMM iterations on all handles at once, with
   // one shared factorisation, to predict the active sets before the exact phase; a handle
-  // stops once its max |x - z| <= 1e-6. 0 starts from the unconstrained solution.
+  // stops once its max |x - z| <= admm_tol. 0 starts from the unconstrained solution.
   int admm_iterations = 500;
+  // 0: automatic, 1e-8 on tets (their exact factorisations are dear, and a prediction
+  // that close leaves about one exact iteration a handle), 1e-6 on triangles (ADMM
+  // converges more slowly there and exact iterations are cheap). On tets the handles'
+  // ADMM loops also run in parallel groups (BoxQpOptions::admm_parallel_columns).
+  double admm_tol = 0.0;
   double admm_rho_scale = 3e-3;  // ADMM penalty rho = scale * mean(diag Q_ff)
   // Bytes the solve may allocate (0: no limit): before factorising, bbw() estimates its
   // peak from the symbolic analysis and throws ResourceLimit with the estimate when it is

@@ -168,6 +168,80 @@ HandleReport solve_column(const Problem& P, int j, const Eigen::VectorXd& r,
   return rep;
 }
 
+// ADMM for the box QP on a group of columns of the permuted problem, sharing the factor
+// of A + rho I. Written as its fixed-point map on v = xh + u (z = P(v) the projection on
+// the box, u = v - P(v) the scaled dual, alpha the over-relaxation):
+//   x = (A + rho I)^-1 (r + rho (2 P(v) - v)),   v <- v + alpha (x - P(v)),
+// accelerated per column by Anderson (type II, memory mem) with a restart when a step
+// makes the residual grow (Zhang, O'Donoghue, Boyd 2020). A column stops once
+// max |x - P(v)| <= tol, so the solves carry only the slow ones. Writes the columns
+// `cols` of V (n by k); returns the iterations run.
+struct AdmmSetup {
+  const detail::CholmodFactor& factor;  // of A + rho I, permuted
+  Eigen::MatrixXd Rp;                   // right-hand sides, permuted (n by k)
+  double rho;
+  double tol;
+  int max_iterations;
+  int mem;
+  std::atomic<bool>* cancel;
+};
+
+int admm_group(const AdmmSetup& s, const std::vector<int>& cols, Eigen::MatrixXd& V,
+               detail::SolveContext& context) {
+  const double alpha = 1.6;
+  const Eigen::Index n = V.rows();
+  const int kg = static_cast<int>(cols.size());
+  const int mem = s.mem;
+  std::vector<Eigen::MatrixXd> dF(kg, Eigen::MatrixXd(n, mem)), dG(kg, Eigen::MatrixXd(n, mem));
+  Eigen::MatrixXd prevF(n, kg), prevG(n, kg), x, p;
+  std::vector<int> hist(kg, 0);
+  std::vector<double> best(kg, INFINITY);
+  std::vector<int> live(kg);  // local indices of the columns still iterating
+  for (int q = 0; q < kg; ++q) live[q] = q;
+  int it = 0;
+  for (; it < s.max_iterations && !live.empty(); ++it) {
+    if (s.cancel && s.cancel->load()) break;
+    const int ka = static_cast<int>(live.size());
+    p.resize(n, ka);
+    x.resize(n, ka);
+    for (int a = 0; a < ka; ++a) {
+      const int j = cols[live[a]];
+      p.col(a) = V.col(j).cwiseMax(0.0).cwiseMin(1.0);
+      x.col(a) = s.Rp.col(j) + s.rho * (2.0 * p.col(a) - V.col(j));
+    }
+    s.factor.solve(x, context);
+    std::vector<int> still;
+    for (int a = 0; a < ka; ++a) {
+      const int q = live[a], j = cols[q];
+      const Eigen::VectorXd F = alpha * (x.col(a) - p.col(a));  // T(v) - v
+      const Eigen::VectorXd G = V.col(j) + F;                   // T(v)
+      const double fn = F.cwiseAbs().maxCoeff() / alpha;        // = |x - P(v)|_inf
+      if (fn <= s.tol) continue;
+      still.push_back(q);
+      if (fn > 2.0 * best[q]) hist[q] = 0;  // the accelerated step went wrong: restart
+      best[q] = std::min(best[q], fn);
+      if (hist[q] == 0 || mem == 0) {
+        V.col(j) = G;
+      } else {
+        const int m = std::min(hist[q], mem);
+        const int slot = (hist[q] - 1) % mem;
+        dF[q].col(slot) = F - prevF.col(q);
+        dG[q].col(slot) = G - prevG.col(q);
+        const auto DF = dF[q].leftCols(m);
+        Eigen::MatrixXd H = DF.transpose() * DF;
+        H.diagonal().array() += 1e-12 * H.diagonal().maxCoeff() + 1e-300;
+        const Eigen::VectorXd gamma = H.ldlt().solve(DF.transpose() * F);
+        V.col(j) = G - dG[q].leftCols(m) * gamma;
+      }
+      prevF.col(q) = F;
+      prevG.col(q) = G;
+      ++hist[q];
+    }
+    live.swap(still);
+  }
+  return it;
+}
+
 }  // namespace
 
 double projected_gradient_norm(const Eigen::SparseMatrix<double>& A, const Eigen::VectorXd& x,
@@ -284,67 +358,37 @@ BoxQpResult solve_box_qp(const Eigen::SparseMatrix<double>& A, const Eigen::Matr
       if (rho <= 0.0) rho = opt.admm_rho_scale * A.diagonal().mean();
       if (!f.factorize(Aperm, rho)) throw Error("solve_box_qp: A + rho I is not positive definite");
       res.factor_nnz = f.factor_nnz();
-      // ADMM on x = z, z in the box, u the scaled dual, over-relaxation alpha, written as
-      // its fixed-point map on v = xh + u (then z = P(v), u = v - P(v), P the projection):
-      //   x = (A + rho I)^-1 (r + rho (2 P(v) - v)),   v <- v + alpha (x - P(v)),
-      // and accelerated per column by Anderson (type II, memory mem) with a restart when a
-      // step makes the residual grow (Zhang, O'Donoghue, Boyd 2020).
-      const double alpha = 1.6;
+      // Columns are independent: with admm_parallel_columns each worker runs its own ADMM
+      // loop on a group of them (one BLAS thread and CHOLMOD workspace each, the factor
+      // shared and only read); otherwise one loop solves all live columns at once with
+      // threaded BLAS.
       // Memory 5, less when the history (2 mem n k doubles) would pass 1 GiB (thousands of
       // handles): mem 0 is plain ADMM, slower to predict but as exact in the end.
       const double per_slot = 2.0 * n * k * sizeof(double);
-      const int mem =
-          static_cast<int>(std::clamp(std::floor(double(1 << 30) / per_slot), 0.0, 5.0));
-      const Eigen::MatrixXd Rp = to_perm(R);
-      Eigen::MatrixXd v = Eigen::MatrixXd::Zero(n, k), x, p;
-      std::vector<Eigen::MatrixXd> dF(k, Eigen::MatrixXd(n, mem)), dG(k, Eigen::MatrixXd(n, mem));
-      Eigen::MatrixXd prevF(n, k), prevG(n, k);
-      std::vector<int> hist(k, 0);
-      std::vector<double> best(k, INFINITY);
-      // Columns still iterating: a column leaves once its residual is below admm_tol, so
-      // the shared solve only carries the slow ones.
-      std::vector<int> live(k);
-      for (int j = 0; j < k; ++j) live[j] = j;
-      for (int it = 0; it < opt.admm_iterations && !live.empty(); ++it) {
-        const int ka = static_cast<int>(live.size());
-        p.resize(n, ka);
-        x.resize(n, ka);
-        for (int q = 0; q < ka; ++q) {
-          p.col(q) = v.col(live[q]).cwiseMax(0.0).cwiseMin(1.0);
-          x.col(q) = Rp.col(live[q]) + rho * (2.0 * p.col(q) - v.col(live[q]));
+      const AdmmSetup setup{
+          f,
+          to_perm(R),
+          rho,
+          opt.admm_tol,
+          opt.admm_iterations,
+          static_cast<int>(std::clamp(std::floor(double(1 << 30) / per_slot), 0.0, 5.0)),
+          opt.cancel};
+      const int groups = opt.admm_parallel_columns ? std::min(k, res.threads) : 1;
+      std::vector<std::vector<int>> group_cols(groups);
+      for (int j = 0; j < k; ++j) group_cols[static_cast<size_t>(j) * groups / k].push_back(j);
+      Eigen::MatrixXd v = Eigen::MatrixXd::Zero(n, k);
+      std::vector<std::unique_ptr<detail::SolveContext>> contexts(res.threads);
+      for (auto& c : contexts) c = std::make_unique<detail::SolveContext>();
+      std::atomic<int> iterations{0};
+      const int old_blas = res.threads > 1 && groups > 1 ? detail::set_blas_threads(1) : 0;
+      detail::parallel_for(groups, res.threads, [&](int g, int w) {
+        const int its = admm_group(setup, group_cols[g], v, *contexts[w]);
+        for (int seen = iterations.load();
+             its > seen && !iterations.compare_exchange_weak(seen, its);) {
         }
-        f.solve(x);
-        res.admm_iterations = it + 1;
-        std::vector<int> still;
-        for (int q = 0; q < ka; ++q) {
-          const int j = live[q];
-          const Eigen::VectorXd F = alpha * (x.col(q) - p.col(q));  // T(v) - v
-          const Eigen::VectorXd G = v.col(j) + F;                   // T(v)
-          const double fn = F.cwiseAbs().maxCoeff() / alpha;        // = |x - P(v)|_inf
-          if (fn <= opt.admm_tol) continue;
-          still.push_back(j);
-          if (fn > 2.0 * best[j]) hist[j] = 0;  // the accelerated step went wrong: restart
-          best[j] = std::min(best[j], fn);
-          if (hist[j] == 0 || mem == 0) {
-            v.col(j) = G;
-          } else {
-            const int m = std::min(hist[j], mem);
-            const int slot = (hist[j] - 1) % mem;
-            dF[j].col(slot) = F - prevF.col(j);
-            dG[j].col(slot) = G - prevG.col(j);
-            const auto DF = dF[j].leftCols(m);
-            Eigen::MatrixXd H = DF.transpose() * DF;
-            H.diagonal().array() += 1e-12 * H.diagonal().maxCoeff() + 1e-300;
-            const Eigen::VectorXd gamma = H.ldlt().solve(DF.transpose() * F);
-            v.col(j) = G - dG[j].leftCols(m) * gamma;
-          }
-          prevF.col(j) = F;
-          prevG.col(j) = G;
-          ++hist[j];
-        }
-        live.swap(still);
-        if (opt.cancel && opt.cancel->load()) break;
-      }
+      });
+      if (old_blas > 0) detail::set_blas_threads(old_blas);
+      res.admm_iterations = iterations.load();
       const Eigen::MatrixXd z = v.cwiseMax(0.0).cwiseMin(1.0), u = v - z;
       from_perm(z, X0);
       Eigen::MatrixXd U(n, k);

@@ -108,6 +108,7 @@ std::vector<int> fill_reducing_ordering(const Eigen::SparseMatrix<double>& A, do
 struct CholmodFactor::Impl {
   cholmod_common c;
   cholmod_factor* L = nullptr;
+  SolveContext own;  // for solve(B)
   Impl() {
     cholmod_start(&c);
     c.print = 0;
@@ -136,22 +137,49 @@ bool CholmodFactor::factorize(const LowerCsc& A, double shift) {
   return ok && impl_->c.status == CHOLMOD_OK && impl_->L->minor == impl_->L->n;
 }
 
+// The solution and workspace arrays stay allocated between solves (cholmod_solve2
+// reuses them while the sizes match): no allocation, and no page faults, per solve.
+struct SolveContext::Impl {
+  cholmod_common common;
+  cholmod_dense *X_work = nullptr, *Y_work = nullptr, *E_work = nullptr;
+  Impl() {
+    cholmod_start(&common);
+    common.print = 0;
+    common.error_handler = nullptr;
+  }
+  ~Impl() {
+    cholmod_free_dense(&X_work, &common);
+    cholmod_free_dense(&Y_work, &common);
+    cholmod_free_dense(&E_work, &common);
+    cholmod_finish(&common);
+  }
+  void solve(cholmod_factor* L, Eigen::MatrixXd& B) {
+    if (!L) throw std::logic_error("CholmodFactor::solve before factorize");
+    if (B.size() == 0) return;
+    cholmod_dense b;
+    std::memset(&b, 0, sizeof(b));
+    b.nrow = B.rows();
+    b.ncol = B.cols();
+    b.nzmax = B.size();
+    b.d = B.rows();
+    b.x = B.data();
+    b.xtype = CHOLMOD_REAL;
+    b.dtype = CHOLMOD_DOUBLE;
+    if (!cholmod_solve2(CHOLMOD_A, L, &b, nullptr, &X_work, nullptr, &Y_work, &E_work, &common))
+      throw std::runtime_error("CHOLMOD solve failed");
+    std::memcpy(B.data(), X_work->x, sizeof(double) * B.size());
+  }
+};
+
+SolveContext::SolveContext() : impl_(std::make_unique<Impl>()) {}
+SolveContext::~SolveContext() = default;
+
+void CholmodFactor::solve(Eigen::MatrixXd& B, SolveContext& context) const {
+  context.impl_->solve(impl_->L, B);
+}
+
 void CholmodFactor::solve(Eigen::MatrixXd& B) {
-  if (!impl_->L) throw std::logic_error("CholmodFactor::solve before factorize");
-  if (B.size() == 0) return;
-  cholmod_dense b;
-  std::memset(&b, 0, sizeof(b));
-  b.nrow = B.rows();
-  b.ncol = B.cols();
-  b.nzmax = B.size();
-  b.d = B.rows();
-  b.x = B.data();
-  b.xtype = CHOLMOD_REAL;
-  b.dtype = CHOLMOD_DOUBLE;
-  cholmod_dense* x = cholmod_solve(CHOLMOD_A, impl_->L, &b, &impl_->c);
-  if (!x) throw std::runtime_error("CHOLMOD solve failed");
-  std::memcpy(B.data(), x->x, sizeof(double) * B.size());
-  cholmod_free_dense(&x, &impl_->c);
+  solve(B, impl_->own);
 }
 
 double CholmodFactor::factor_nnz() const {

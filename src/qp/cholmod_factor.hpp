@@ -37,6 +37,21 @@ inline double factor_bytes_for(double nnz) {
   return 2.0 * nnz * (sizeof(double) + sizeof(int));
 }
 
+// A CHOLMOD workspace of one thread's own, so that several threads can solve with one
+// factor at the same time (CholmodFactor::solve(B, context) only reads the factor).
+class SolveContext {
+ public:
+  SolveContext();
+  ~SolveContext();
+  SolveContext(const SolveContext&) = delete;
+  SolveContext& operator=(const SolveContext&) = delete;
+
+ private:
+  friend class CholmodFactor;
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
 class CholmodFactor {
  public:
   CholmodFactor();
@@ -50,6 +65,9 @@ class CholmodFactor {
   [[nodiscard]] bool factorize(const LowerCsc& A, double shift = 0.0);
   // Solves (A + shift I) X = B in place. B is n by k, column-major.
   void solve(Eigen::MatrixXd& B);
+  // The same with the workspace of the calling thread: safe to call from several threads
+  // at once, each with its own context.
+  void solve(Eigen::MatrixXd& B, SolveContext& context) const;
   // Non-zeros of the factor.
   double factor_nnz() const;
   // Memory the factor takes, in bytes (estimate from its non-zeros).

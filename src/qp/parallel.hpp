@@ -4,6 +4,8 @@
 #include <atomic>
 #include <chrono>
 #include <cstdint>
+#include <exception>
+#include <mutex>
 #include <thread>
 #include <vector>
 
@@ -23,19 +25,32 @@ inline int resolve_threads(int requested) {
 
 // Runs f(j, worker) for every j in [0, k) on `threads` workers, dynamically scheduled
 // (handles differ widely in cost).
+// The first exception a worker throws stops the others from taking more work and is
+// rethrown here once all have joined.
 template <class F>
 void parallel_for(int k, int threads, F&& f) {
-  std::atomic<int> next{0};
-  auto work = [&](int worker) {
-    for (int j = next++; j < k; j = next++) f(j, worker);
-  };
   if (threads <= 1 || k <= 1) {
-    work(0);
+    for (int j = 0; j < k; ++j) f(j, 0);
     return;
   }
+  std::atomic<int> next{0};
+  std::exception_ptr error;
+  std::mutex error_mutex;
+  auto work = [&](int worker) {
+    for (int j = next++; j < k; j = next++) {
+      try {
+        f(j, worker);
+      } catch (...) {
+        const std::lock_guard<std::mutex> lock(error_mutex);
+        if (!error) error = std::current_exception();
+        next = k;
+      }
+    }
+  };
   std::vector<std::thread> pool;
   for (int t = 0; t < threads; ++t) pool.emplace_back(work, t);
   for (auto& t : pool) t.join();
+  if (error) std::rethrow_exception(error);
 }
 
 // FNV-1a hash of an active-set labelling, to detect a cycling iteration.

@@ -166,6 +166,8 @@ bool BbwOptions::is_valid(std::string* why) const {
     return fail("max_memory must be >= 0 bytes (0: no limit)");
   if (!(time_limit >= 0.0) || !std::isfinite(time_limit))
     return fail("time_limit must be >= 0 seconds (0: none)");
+  if (!(admm_tol >= 0.0) || !std::isfinite(admm_tol))
+    return fail("admm_tol must be a non-negative number");
   if (!(admm_rho_scale > 0.0) || !std::isfinite(admm_rho_scale))
     return fail("admm_rho_scale must be a positive number");
   return true;
@@ -322,6 +324,9 @@ BbwResult bbw(const Eigen::MatrixXd& V, const Eigen::MatrixXi& T, const Eigen::V
     qo.threads = opt.threads;
     qo.admm_iterations = opt.admm_iterations;
     qo.admm_rho_scale = opt.admm_rho_scale;
+    const bool tets = T.cols() == 4;
+    qo.admm_tol = opt.admm_tol > 0.0 ? opt.admm_tol : tets ? 1e-8 : 1e-6;
+    qo.admm_parallel_columns = tets;
     qo.cancel = &cancel;
     qo.columns_done = &done;
     qo.max_memory = solver_memory;

@@ -3,9 +3,13 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/SparseCholesky>
+#include <chrono>
 #include <random>
+#include <thread>
 
 #include "bbw/qp.hpp"
+#include "qp/cholmod_factor.hpp"
+#include "qp/parallel.hpp"
 
 namespace {
 
@@ -96,6 +100,69 @@ TEST(BoxQp, ThreadsAndWarmStartsAgree) {
   const auto rb = bbw::solve_box_qp(A, R, {}, b);
   EXPECT_LT((ra.X - rb.X).cwiseAbs().maxCoeff(), 1e-9);
   for (const auto& c : rb.columns) EXPECT_EQ(c.status, bbw::SolveStatus::converged);
+}
+
+// ADMM in per-thread groups of columns (each its own loop and solves) predicts what one
+// loop over all columns does: the same certified answers.
+TEST(BoxQp, ParallelAdmmGroupsAgreeWithOneLoop) {
+  const int n = 80;
+  const SpMat A = chain_bilaplacian(n, 1e-3);
+  const Eigen::MatrixXd R = 2.0 * Eigen::MatrixXd::Random(n, 7);
+  bbw::BoxQpOptions a;
+  a.tol = 1e-12;
+  a.threads = 2;
+  a.admm_iterations = 200;
+  a.admm_tol = 1e-10;
+  a.admm_rho_scale = 1e-2;
+  bbw::BoxQpOptions b = a;
+  b.admm_parallel_columns = true;
+  const auto ra = bbw::solve_box_qp(A, R, {}, a);
+  const auto rb = bbw::solve_box_qp(A, R, {}, b);
+  EXPECT_GT(rb.admm_iterations, 10);
+  EXPECT_NEAR(ra.admm_iterations, rb.admm_iterations, 5);
+  EXPECT_LT((ra.X - rb.X).cwiseAbs().maxCoeff(), 1e-9);
+  for (int j = 0; j < R.cols(); ++j) {
+    EXPECT_EQ(rb.columns[j].status, bbw::SolveStatus::converged);
+    EXPECT_LE(rb.columns[j].kkt, 1e-12);
+    // So close a prediction leaves (nearly) nothing for the exact phase.
+    EXPECT_LE(rb.columns[j].iterations, 2);
+  }
+}
+
+// Several threads solving with one factor, each with its own context, get what the
+// factor's own solve gives.
+TEST(BoxQp, SharedFactorSolvesFromThreads) {
+  const SpMat A = chain_bilaplacian(300, 1e-3);
+  std::vector<int> all(300), scratch(300, -1);
+  for (int i = 0; i < 300; ++i) all[i] = i;
+  bbw::detail::CholmodFactor f;
+  ASSERT_TRUE(f.factorize(bbw::detail::principal_submatrix(A, all, scratch)));
+  const Eigen::MatrixXd R = Eigen::MatrixXd::Random(300, 3);
+  Eigen::MatrixXd ref = R;
+  f.solve(ref);
+  std::vector<Eigen::MatrixXd> out(8, R);
+  std::vector<std::unique_ptr<bbw::detail::SolveContext>> ctx(2);
+  for (auto& c : ctx) c = std::make_unique<bbw::detail::SolveContext>();
+  bbw::detail::parallel_for(8, 2, [&](int j, int w) {
+    for (int rep = 0; rep < 3; ++rep) {  // the context's reused arrays
+      out[j] = R;
+      f.solve(out[j], *ctx[w]);
+    }
+  });
+  for (const auto& X : out) EXPECT_EQ((X - ref).cwiseAbs().maxCoeff(), 0.0);
+}
+
+TEST(BoxQp, ParallelForRethrowsAWorkersException) {
+  std::atomic<int> ran{0};
+  EXPECT_THROW(
+      bbw::detail::parallel_for(100, 2,
+                                [&](int j, int) {
+                                  ++ran;
+                                  if (j == 3) throw std::runtime_error("column 3");
+                                  std::this_thread::sleep_for(std::chrono::milliseconds(1));
+                                }),
+      std::runtime_error);
+  EXPECT_LT(ran.load(), 100);  // the others stopped taking work
 }
 
 TEST(BoxQp, ReportsMaxIterationsAndCancel) {
