@@ -1,6 +1,7 @@
 // bbw: bounded biharmonic weights from the command line.
 #include <CLI/CLI.hpp>
 #include <cstdio>
+#include <map>
 #include <new>
 
 #include "bbw/error.hpp"
@@ -35,6 +36,15 @@ void add_solver_options(CLI::App* app, BbwOptions& opt, std::string& normalize,
                   "triangles)")
       ->check(CLI::NonNegativeNumber)
       ->capture_default_str();
+  app->add_option("--admm-layout", opt.admm_layout,
+                  "auto (per-thread groups of handles on tets, one loop on triangles) | one | "
+                  "groups")
+      ->transform(CLI::CheckedTransformer(
+          std::map<std::string, BbwOptions::AdmmLayout>{
+              {"auto", BbwOptions::AdmmLayout::automatic},
+              {"one", BbwOptions::AdmmLayout::one_loop},
+              {"groups", BbwOptions::AdmmLayout::thread_groups}},
+          CLI::ignore_case));
   app->add_option("--max-memory", max_memory,
                   "refuse, before factorising, a solve estimated to need more memory than this "
                   "(e.g. 8G; 0: no limit; default: the memory available now)");

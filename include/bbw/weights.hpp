@@ -38,6 +38,9 @@ struct BbwOptions {
   // converges more slowly there and exact iterations are cheap). On tets the handles'
   // ADMM loops also run in parallel groups (BoxQpOptions::admm_parallel_columns).
   double admm_tol = 0.0;
+  // How ADMM runs: automatic (per-thread groups on tets, one loop on triangles), one loop
+  // over all handles with threaded BLAS, or one loop per thread on a group of handles.
+  enum class AdmmLayout { automatic, one_loop, thread_groups } admm_layout = AdmmLayout::automatic;
   double admm_rho_scale = 3e-3;  // ADMM penalty rho = scale * mean(diag Q_ff)
   // Bytes the solve may allocate (0: no limit): before factorising, bbw() estimates its
   // peak from the symbolic analysis and throws ResourceLimit with the estimate when it is
