@@ -37,11 +37,10 @@ void add_solver_options(CLI::App* app, BbwOptions& opt, std::string& normalize,
       ->check(CLI::NonNegativeNumber)
       ->capture_default_str();
   app->add_option("--admm-layout", opt.admm_layout,
-                  "auto (per-thread groups of handles on tets, one loop on triangles) | one | "
-                  "groups")
+                  "groups (one ADMM loop per thread on a group of handles) | one (one loop, "
+                  "threaded BLAS)")
       ->transform(CLI::CheckedTransformer(
           std::map<std::string, BbwOptions::AdmmLayout>{
-              {"auto", BbwOptions::AdmmLayout::automatic},
               {"one", BbwOptions::AdmmLayout::one_loop},
               {"groups", BbwOptions::AdmmLayout::thread_groups}},
           CLI::ignore_case));

@@ -23,10 +23,9 @@ struct BoxQpOptions {
   int admm_iterations = 0;  // at most this many
   double admm_tol = 1e-6;   // a column stops once max |x - z| is below this
   // Split the columns into one group per thread, each running its own ADMM loop with
-  // single-threaded solves, instead of one solve of all columns with threaded BLAS. Pays
-  // when a solve is dominated by arithmetic (3D factors), not by per-supernode overhead
-  // (2D factors): measured in ../../README.md (Performance).
-  bool admm_parallel_columns = false;
+  // single-threaded solves, instead of one solve of all columns with threaded BLAS
+  // (measured in README.md, Performance).
+  bool admm_parallel_columns = true;
   double admm_rho = 0.0;  // 0: automatic, admm_rho_scale * mean(diag A)
   double admm_rho_scale = 1e-3;
   // Bytes the solve may allocate (0: no limit). Before factorising, the solve estimates its

@@ -35,12 +35,12 @@ struct BbwOptions {
   int admm_iterations = 500;
   // 0: automatic, 1e-8 on tets (their exact factorisations are dear, and a prediction
   // that close leaves about one exact iteration a handle), 1e-6 on triangles (ADMM
-  // converges more slowly there and exact iterations are cheap). On tets the handles'
-  // ADMM loops also run in parallel groups (BoxQpOptions::admm_parallel_columns).
+  // converges more slowly there and exact iterations are cheap).
   double admm_tol = 0.0;
-  // How ADMM runs: automatic (per-thread groups on tets, one loop on triangles), one loop
-  // over all handles with threaded BLAS, or one loop per thread on a group of handles.
-  enum class AdmmLayout { automatic, one_loop, thread_groups } admm_layout = AdmmLayout::automatic;
+  // How ADMM runs: one loop per thread on a group of handles (each solving with the shared
+  // factor), or one loop over all handles whose solves use threaded BLAS (measured in
+  // README.md, Performance).
+  enum class AdmmLayout { thread_groups, one_loop } admm_layout = AdmmLayout::thread_groups;
   double admm_rho_scale = 3e-3;  // ADMM penalty rho = scale * mean(diag Q_ff)
   // Bytes the solve may allocate (0: no limit): before factorising, bbw() estimates its
   // peak from the symbolic analysis and throws ResourceLimit with the estimate when it is

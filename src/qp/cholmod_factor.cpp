@@ -1,5 +1,9 @@
 #include "qp/cholmod_factor.hpp"
 
+#include <cstdint>
+
+#include "qp/supernodal_solve.hpp"
+
 #include <cholmod.h>
 #include <dlfcn.h>
 
@@ -165,9 +169,47 @@ struct SolveContext::Impl {
     b.x = B.data();
     b.xtype = CHOLMOD_REAL;
     b.dtype = CHOLMOD_DOUBLE;
+    const int chunks = static_cast<int>((B.cols() + kSolveChunk - 1) / kSolveChunk);
+    if (L->is_super && L->is_ll && L->xtype == CHOLMOD_REAL && B.cols() >= 2 &&
+        chunks <= kMaxSolveChunks && supernodal_solve_available()) {
+      solve_rows(L, B, chunks);
+      return;
+    }
     if (!cholmod_solve2(CHOLMOD_A, L, &b, nullptr, &X_work, nullptr, &Y_work, &E_work, &common))
       throw std::runtime_error("CHOLMOD solve failed");
     std::memcpy(B.data(), X_work->x, sizeof(double) * B.size());
+  }
+
+  // Several right-hand sides: permuted into rows of `chunks` x 8 values (64-byte aligned,
+  // zero padding), solved by our supernodal kernel, permuted back.
+  std::vector<double> rows_work;
+  void solve_rows(const cholmod_factor* L, Eigen::MatrixXd& B, int chunks) {
+    const int n = static_cast<int>(L->n), k = static_cast<int>(B.cols());
+    const int w = chunks * kSolveChunk;
+    rows_work.resize(static_cast<size_t>(n) * w + 8);
+    double* Y = rows_work.data();
+    while (reinterpret_cast<std::uintptr_t>(Y) % 64 != 0) ++Y;
+    const int* perm = static_cast<const int*>(L->Perm);
+    for (int i = 0; i < n; ++i) {
+      double* y = Y + static_cast<size_t>(i) * w;
+      const int src = perm ? perm[i] : i;
+      for (int c = 0; c < k; ++c) y[c] = B(src, c);
+      for (int c = k; c < w; ++c) y[c] = 0.0;
+    }
+    SupernodalFactor F;
+    F.n = n;
+    F.nsuper = static_cast<int>(L->nsuper);
+    F.super = static_cast<const int*>(L->super);
+    F.pi = static_cast<const int*>(L->pi);
+    F.px = static_cast<const int*>(L->px);
+    F.rows = static_cast<const int*>(L->s);
+    F.x = static_cast<const double*>(L->x);
+    supernodal_solve(F, Y, chunks);
+    for (int i = 0; i < n; ++i) {
+      const double* y = Y + static_cast<size_t>(i) * w;
+      const int dst = perm ? perm[i] : i;
+      for (int c = 0; c < k; ++c) B(dst, c) = y[c];
+    }
   }
 };
 

@@ -326,9 +326,7 @@ BbwResult bbw(const Eigen::MatrixXd& V, const Eigen::MatrixXi& T, const Eigen::V
     qo.admm_rho_scale = opt.admm_rho_scale;
     const bool tets = T.cols() == 4;
     qo.admm_tol = opt.admm_tol > 0.0 ? opt.admm_tol : tets ? 1e-8 : 1e-6;
-    qo.admm_parallel_columns = opt.admm_layout == BbwOptions::AdmmLayout::automatic
-                                   ? tets
-                                   : opt.admm_layout == BbwOptions::AdmmLayout::thread_groups;
+    qo.admm_parallel_columns = opt.admm_layout == BbwOptions::AdmmLayout::thread_groups;
     qo.cancel = &cancel;
     qo.columns_done = &done;
     qo.max_memory = solver_memory;

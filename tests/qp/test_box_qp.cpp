@@ -114,6 +114,7 @@ TEST(BoxQp, ParallelAdmmGroupsAgreeWithOneLoop) {
   a.admm_iterations = 200;
   a.admm_tol = 1e-10;
   a.admm_rho_scale = 1e-2;
+  a.admm_parallel_columns = false;
   bbw::BoxQpOptions b = a;
   b.admm_parallel_columns = true;
   const auto ra = bbw::solve_box_qp(A, R, {}, a);
@@ -150,6 +151,41 @@ TEST(BoxQp, SharedFactorSolvesFromThreads) {
     }
   });
   for (const auto& X : out) EXPECT_EQ((X - ref).cwiseAbs().maxCoeff(), 0.0);
+}
+
+// The supernodal kernel used for several right-hand sides agrees with CHOLMOD's own solve
+// (one right-hand side at a time) on a grid bilaplacian, whose factor has supernodes of
+// all sizes, for every number of right-hand-side chunks and a partial last chunk.
+TEST(BoxQp, SupernodalKernelMatchesCholmodSolve) {
+  const int m = 40, n = m * m;
+  std::vector<Eigen::Triplet<double>> t;
+  for (int y = 0; y < m; ++y)
+    for (int x = 0; x < m; ++x) {
+      const int i = y * m + x;
+      t.emplace_back(i, i, 4.0);
+      if (x > 0) t.emplace_back(i, i - 1, -1.0);
+      if (x + 1 < m) t.emplace_back(i, i + 1, -1.0);
+      if (y > 0) t.emplace_back(i, i - m, -1.0);
+      if (y + 1 < m) t.emplace_back(i, i + m, -1.0);
+    }
+  SpMat G(n, n);
+  G.setFromTriplets(t.begin(), t.end());
+  SpMat A = G * G;
+  const std::vector<int> perm = bbw::detail::fill_reducing_ordering(A);
+  std::vector<int> scratch(n, -1);
+  bbw::detail::CholmodFactor f;
+  ASSERT_TRUE(f.factorize(bbw::detail::principal_submatrix(A, perm, scratch)));
+  for (int k : {2, 7, 8, 9, 16, 20, 32, 33}) {
+    SCOPED_TRACE(k);
+    const Eigen::MatrixXd R = Eigen::MatrixXd::Random(n, k);
+    Eigen::MatrixXd X = R;
+    f.solve(X);
+    for (int c = 0; c < k; ++c) {
+      Eigen::MatrixXd x = R.col(c);  // one column: CHOLMOD's solve
+      f.solve(x);
+      EXPECT_LE((X.col(c) - x.col(0)).cwiseAbs().maxCoeff(), 1e-10 * x.cwiseAbs().maxCoeff());
+    }
+  }
 }
 
 TEST(BoxQp, ParallelForRethrowsAWorkersException) {
