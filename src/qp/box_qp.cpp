@@ -192,30 +192,32 @@ int admm_group(const AdmmSetup& s, const std::vector<int>& cols, Eigen::MatrixXd
   const Eigen::Index n = V.rows();
   const int kg = static_cast<int>(cols.size());
   const int mem = s.mem;
+  // Per column: the Anderson history dF, dG and the Gram matrix H = dF^T dF, updated one
+  // row and column a step (every other entry is unchanged). Work arrays are allocated once.
   std::vector<Eigen::MatrixXd> dF(kg, Eigen::MatrixXd(n, mem)), dG(kg, Eigen::MatrixXd(n, mem));
-  Eigen::MatrixXd prevF(n, kg), prevG(n, kg), x, p;
+  std::vector<Eigen::MatrixXd> H(kg, Eigen::MatrixXd::Zero(mem, mem));
+  Eigen::MatrixXd prevF(n, kg), prevG(n, kg), x(n, kg), p(n, kg);
+  Eigen::VectorXd F(n), G(n);
   std::vector<int> hist(kg, 0);
   std::vector<double> best(kg, INFINITY);
-  std::vector<int> live(kg);  // local indices of the columns still iterating
+  std::vector<int> live(kg), still;  // local indices of the columns still iterating
   for (int q = 0; q < kg; ++q) live[q] = q;
   int it = 0;
   for (; it < s.max_iterations && !live.empty(); ++it) {
     if (s.cancel && s.cancel->load()) break;
     const int ka = static_cast<int>(live.size());
-    p.resize(n, ka);
-    x.resize(n, ka);
     for (int a = 0; a < ka; ++a) {
       const int j = cols[live[a]];
       p.col(a) = V.col(j).cwiseMax(0.0).cwiseMin(1.0);
       x.col(a) = s.Rp.col(j) + s.rho * (2.0 * p.col(a) - V.col(j));
     }
-    s.factor.solve(x, context);
-    std::vector<int> still;
+    s.factor.solve(x.leftCols(ka), context);
+    still.clear();
     for (int a = 0; a < ka; ++a) {
       const int q = live[a], j = cols[q];
-      const Eigen::VectorXd F = alpha * (x.col(a) - p.col(a));  // T(v) - v
-      const Eigen::VectorXd G = V.col(j) + F;                   // T(v)
-      const double fn = F.cwiseAbs().maxCoeff() / alpha;        // = |x - P(v)|_inf
+      F = alpha * (x.col(a) - p.col(a));                 // T(v) - v
+      G = V.col(j) + F;                                  // T(v)
+      const double fn = F.cwiseAbs().maxCoeff() / alpha;  // = |x - P(v)|_inf
       if (fn <= s.tol) continue;
       still.push_back(q);
       if (fn > 2.0 * best[q]) hist[q] = 0;  // the accelerated step went wrong: restart
@@ -227,10 +229,11 @@ int admm_group(const AdmmSetup& s, const std::vector<int>& cols, Eigen::MatrixXd
         const int slot = (hist[q] - 1) % mem;
         dF[q].col(slot) = F - prevF.col(q);
         dG[q].col(slot) = G - prevG.col(q);
-        const auto DF = dF[q].leftCols(m);
-        Eigen::MatrixXd H = DF.transpose() * DF;
-        H.diagonal().array() += 1e-12 * H.diagonal().maxCoeff() + 1e-300;
-        const Eigen::VectorXd gamma = H.ldlt().solve(DF.transpose() * F);
+        for (int t = 0; t < m; ++t)
+          H[q](slot, t) = H[q](t, slot) = dF[q].col(slot).dot(dF[q].col(t));
+        Eigen::MatrixXd Hm = H[q].topLeftCorner(m, m);
+        Hm.diagonal().array() += 1e-12 * Hm.diagonal().maxCoeff() + 1e-300;
+        const Eigen::VectorXd gamma = Hm.ldlt().solve(dF[q].leftCols(m).transpose() * F);
         V.col(j) = G - dG[q].leftCols(m) * gamma;
       }
       prevF.col(q) = F;

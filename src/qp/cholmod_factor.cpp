@@ -157,7 +157,7 @@ struct SolveContext::Impl {
     cholmod_free_dense(&E_work, &common);
     cholmod_finish(&common);
   }
-  void solve(cholmod_factor* L, Eigen::MatrixXd& B) {
+  void solve(cholmod_factor* L, Eigen::Ref<Eigen::MatrixXd> B) {
     if (!L) throw std::logic_error("CholmodFactor::solve before factorize");
     if (B.size() == 0) return;
     cholmod_dense b;
@@ -165,7 +165,7 @@ struct SolveContext::Impl {
     b.nrow = B.rows();
     b.ncol = B.cols();
     b.nzmax = B.size();
-    b.d = B.rows();
+    b.d = B.outerStride();
     b.x = B.data();
     b.xtype = CHOLMOD_REAL;
     b.dtype = CHOLMOD_DOUBLE;
@@ -177,13 +177,15 @@ struct SolveContext::Impl {
     }
     if (!cholmod_solve2(CHOLMOD_A, L, &b, nullptr, &X_work, nullptr, &Y_work, &E_work, &common))
       throw std::runtime_error("CHOLMOD solve failed");
-    std::memcpy(B.data(), X_work->x, sizeof(double) * B.size());
+    for (Eigen::Index c = 0; c < B.cols(); ++c)
+      std::memcpy(B.col(c).data(), static_cast<const double*>(X_work->x) + c * B.rows(),
+                  sizeof(double) * B.rows());
   }
 
   // Several right-hand sides: permuted into rows of `chunks` x 8 values (64-byte aligned,
   // zero padding), solved by our supernodal kernel, permuted back.
   std::vector<double> rows_work;
-  void solve_rows(const cholmod_factor* L, Eigen::MatrixXd& B, int chunks) {
+  void solve_rows(const cholmod_factor* L, Eigen::Ref<Eigen::MatrixXd> B, int chunks) {
     const int n = static_cast<int>(L->n), k = static_cast<int>(B.cols());
     const int w = chunks * kSolveChunk;
     rows_work.resize(static_cast<size_t>(n) * w + 8);
@@ -216,11 +218,11 @@ struct SolveContext::Impl {
 SolveContext::SolveContext() : impl_(std::make_unique<Impl>()) {}
 SolveContext::~SolveContext() = default;
 
-void CholmodFactor::solve(Eigen::MatrixXd& B, SolveContext& context) const {
+void CholmodFactor::solve(Eigen::Ref<Eigen::MatrixXd> B, SolveContext& context) const {
   context.impl_->solve(impl_->L, B);
 }
 
-void CholmodFactor::solve(Eigen::MatrixXd& B) {
+void CholmodFactor::solve(Eigen::Ref<Eigen::MatrixXd> B) {
   solve(B, impl_->own);
 }
 

@@ -64,10 +64,10 @@ class CholmodFactor {
   // matrix is not positive definite.
   [[nodiscard]] bool factorize(const LowerCsc& A, double shift = 0.0);
   // Solves (A + shift I) X = B in place. B is n by k, column-major.
-  void solve(Eigen::MatrixXd& B);
+  void solve(Eigen::Ref<Eigen::MatrixXd> B);
   // The same with the workspace of the calling thread: safe to call from several threads
   // at once, each with its own context.
-  void solve(Eigen::MatrixXd& B, SolveContext& context) const;
+  void solve(Eigen::Ref<Eigen::MatrixXd> B, SolveContext& context) const;
   // Non-zeros of the factor.
   double factor_nnz() const;
   // Memory the factor takes, in bytes (estimate from its non-zeros).
