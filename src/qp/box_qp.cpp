@@ -215,8 +215,8 @@ int admm_group(const AdmmSetup& s, const std::vector<int>& cols, Eigen::MatrixXd
     still.clear();
     for (int a = 0; a < ka; ++a) {
       const int q = live[a], j = cols[q];
-      F = alpha * (x.col(a) - p.col(a));                 // T(v) - v
-      G = V.col(j) + F;                                  // T(v)
+      F = alpha * (x.col(a) - p.col(a));                  // T(v) - v
+      G = V.col(j) + F;                                   // T(v)
       const double fn = F.cwiseAbs().maxCoeff() / alpha;  // = |x - P(v)|_inf
       if (fn <= s.tol) continue;
       still.push_back(q);
@@ -392,13 +392,19 @@ BoxQpResult solve_box_qp(const Eigen::SparseMatrix<double>& A, const Eigen::Matr
       });
       if (old_blas > 0) detail::set_blas_threads(old_blas);
       res.admm_iterations = iterations.load();
+      // Labels from the prediction: at a bound where the dual says so, and lower where the
+      // predicted weight is below 1% of the tolerance: so small a weight moves the relative
+      // KKT residual by about as much, so the exact phase leaves the far tail (a third of
+      // the free vertices on the hand, 1e-30..1e-10) out of its factorisations; the
+      // certificate still decides, and releases any that matter.
+      const double tail = 0.01 * opt.tol;
       const Eigen::MatrixXd z = v.cwiseMax(0.0).cwiseMin(1.0), u = v - z;
       from_perm(z, X0);
       Eigen::MatrixXd U(n, k);
       from_perm(u, U);
       for (int j = 0; j < k; ++j)
         for (int i = 0; i < n; ++i) {
-          if (X0(i, j) <= 0.0 && U(i, j) < 0.0) state0[j][i] = kLower;
+          if (X0(i, j) <= tail || (X0(i, j) <= 0.0 && U(i, j) < 0.0)) state0[j][i] = kLower;
           if (X0(i, j) >= 1.0 && U(i, j) > 0.0) state0[j][i] = kUpper;
         }
     } else {
