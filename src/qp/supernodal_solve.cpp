@@ -17,128 +17,58 @@ constexpr int kBlock = 4;
 
 // The kernel is compiled once per instruction set: the same body
 // (supernodal_solve_body.inc) in a namespace whose every function carries that target
-// and whose vector operations are that set's.
+// (a pragma region: attributes cannot be template parameters) and whose vector
+// operations are that set's.
+#define BBW_PRAGMA(...) _Pragma(#__VA_ARGS__)
 #if defined(__clang__)
-#pragma clang attribute push(__attribute__((target("avx2,fma"))), apply_to = function)
+#define BBW_TARGET_PUSH(t) \
+  BBW_PRAGMA(clang attribute push(__attribute__((target(t))), apply_to = function))
+#define BBW_TARGET_POP BBW_PRAGMA(clang attribute pop)
 #else
-#pragma GCC push_options
-#pragma GCC target("avx2,fma")
+#define BBW_TARGET_PUSH(t) BBW_PRAGMA(GCC push_options) BBW_PRAGMA(GCC target(t))
+#define BBW_TARGET_POP BBW_PRAGMA(GCC pop_options)
 #endif
+#define BBW_VECTOR_OPS(VT, P, LANES)            \
+  using V = VT;                                 \
+  constexpr int kLanes = LANES;                 \
+  BBW_SOLVE_INLINE V zero() {                   \
+    return P##_setzero_pd();                    \
+  }                                             \
+  BBW_SOLVE_INLINE V set1(double a) {           \
+    return P##_set1_pd(a);                      \
+  }                                             \
+  BBW_SOLVE_INLINE V load(const double* p) {    \
+    return P##_load_pd(p);                      \
+  }                                             \
+  BBW_SOLVE_INLINE void store(double* p, V v) { \
+    P##_store_pd(p, v);                         \
+  }                                             \
+  BBW_SOLVE_INLINE V fmadd(V a, V b, V c) {     \
+    return P##_fmadd_pd(a, b, c);               \
+  }                                             \
+  BBW_SOLVE_INLINE V fnmadd(V a, V b, V c) {    \
+    return P##_fnmadd_pd(a, b, c);              \
+  }                                             \
+  BBW_SOLVE_INLINE V mul(V a, V b) {            \
+    return P##_mul_pd(a, b);                    \
+  }                                             \
+  BBW_SOLVE_INLINE V sub(V a, V b) {            \
+    return P##_sub_pd(a, b);                    \
+  }
+
+BBW_TARGET_PUSH("avx2,fma")
 namespace isa_avx2 {
-
-using V = __m256d;
-constexpr int kLanes = 4;
-BBW_SOLVE_INLINE V zero() {
-  return _mm256_setzero_pd();
-}
-BBW_SOLVE_INLINE V set1(double a) {
-  return _mm256_set1_pd(a);
-}
-BBW_SOLVE_INLINE V load(const double* p) {
-  return _mm256_load_pd(p);
-}
-BBW_SOLVE_INLINE void store(double* p, V v) {
-  _mm256_store_pd(p, v);
-}
-BBW_SOLVE_INLINE V fmadd(V a, V b, V c) {
-  return _mm256_fmadd_pd(a, b, c);
-}
-BBW_SOLVE_INLINE V fnmadd(V a, V b, V c) {
-  return _mm256_fnmadd_pd(a, b, c);
-}
-BBW_SOLVE_INLINE V mul(V a, V b) {
-  return _mm256_mul_pd(a, b);
-}
-BBW_SOLVE_INLINE V sub(V a, V b) {
-  return _mm256_sub_pd(a, b);
-}
-
+BBW_VECTOR_OPS(__m256d, _mm256, 4)
 #include "qp/supernodal_solve_body.inc"
-
-void solve(const SupernodalFactor& L, double* Y, int chunks) {
-  switch (chunks) {
-    case 1:
-      solve_body<1>(L, Y);
-      break;
-    case 2:
-      solve_body<2>(L, Y);
-      break;
-    case 3:
-      solve_body<3>(L, Y);
-      break;
-    default:
-      solve_body<4>(L, Y);
-      break;
-  }
-}
-
 }  // namespace isa_avx2
-#if defined(__clang__)
-#pragma clang attribute pop
-#else
-#pragma GCC pop_options
-#endif
+BBW_TARGET_POP
 
-#if defined(__clang__)
-#pragma clang attribute push(__attribute__((target("avx512f,avx2,fma"))), apply_to = function)
-#else
-#pragma GCC push_options
-#pragma GCC target("avx512f,avx2,fma")
-#endif
+BBW_TARGET_PUSH("avx512f,avx2,fma")
 namespace isa_avx512 {
-
-using V = __m512d;
-constexpr int kLanes = 8;
-BBW_SOLVE_INLINE V zero() {
-  return _mm512_setzero_pd();
-}
-BBW_SOLVE_INLINE V set1(double a) {
-  return _mm512_set1_pd(a);
-}
-BBW_SOLVE_INLINE V load(const double* p) {
-  return _mm512_load_pd(p);
-}
-BBW_SOLVE_INLINE void store(double* p, V v) {
-  _mm512_store_pd(p, v);
-}
-BBW_SOLVE_INLINE V fmadd(V a, V b, V c) {
-  return _mm512_fmadd_pd(a, b, c);
-}
-BBW_SOLVE_INLINE V fnmadd(V a, V b, V c) {
-  return _mm512_fnmadd_pd(a, b, c);
-}
-BBW_SOLVE_INLINE V mul(V a, V b) {
-  return _mm512_mul_pd(a, b);
-}
-BBW_SOLVE_INLINE V sub(V a, V b) {
-  return _mm512_sub_pd(a, b);
-}
-
+BBW_VECTOR_OPS(__m512d, _mm512, 8)
 #include "qp/supernodal_solve_body.inc"
-
-void solve(const SupernodalFactor& L, double* Y, int chunks) {
-  switch (chunks) {
-    case 1:
-      solve_body<1>(L, Y);
-      break;
-    case 2:
-      solve_body<2>(L, Y);
-      break;
-    case 3:
-      solve_body<3>(L, Y);
-      break;
-    default:
-      solve_body<4>(L, Y);
-      break;
-  }
-}
-
 }  // namespace isa_avx512
-#if defined(__clang__)
-#pragma clang attribute pop
-#else
-#pragma GCC pop_options
-#endif
+BBW_TARGET_POP
 
 bool has_avx512() {
   static const bool ok = __builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx2") &&

@@ -114,3 +114,13 @@ BBW_SOLVE_INLINE void solve_body(const SupernodalFactor& L, double* __restrict Y
   }
 }
 
+// The entry point of this instruction set: chunks of right-hand sides as a template
+// argument, so every loop over a row has a constant trip count.
+void solve(const SupernodalFactor& L, double* Y, int chunks) {
+  switch (chunks) {
+    case 1: solve_body<1>(L, Y); break;
+    case 2: solve_body<2>(L, Y); break;
+    case 3: solve_body<3>(L, Y); break;
+    default: solve_body<4>(L, Y); break;
+  }
+}
