@@ -18,6 +18,7 @@
 #include "bbw/error.hpp"
 #include "qp/cholmod_factor.hpp"
 #include "qp/parallel.hpp"
+#include "qp/supernodal_solve.hpp"
 
 namespace bbw {
 
@@ -376,7 +377,11 @@ BoxQpResult solve_box_qp(const Eigen::SparseMatrix<double>& A, const Eigen::Matr
           opt.admm_iterations,
           static_cast<int>(std::clamp(std::floor(double(1 << 30) / per_slot), 0.0, 5.0)),
           opt.cancel};
-      const int groups = opt.admm_parallel_columns ? std::min(k, res.threads) : 1;
+      // At least one group a thread, and none wider than our supernodal solve takes.
+      constexpr int widest = detail::kSolveChunk * detail::kMaxSolveChunks;
+      const int groups = opt.admm_parallel_columns
+                             ? std::min(k, std::max(res.threads, (k + widest - 1) / widest))
+                             : 1;
       std::vector<std::vector<int>> group_cols(groups);
       for (int j = 0; j < k; ++j) group_cols[static_cast<size_t>(j) * groups / k].push_back(j);
       Eigen::MatrixXd v = Eigen::MatrixXd::Zero(n, k);

@@ -107,26 +107,30 @@ TEST(BoxQp, ThreadsAndWarmStartsAgree) {
 TEST(BoxQp, ParallelAdmmGroupsAgreeWithOneLoop) {
   const int n = 80;
   const SpMat A = chain_bilaplacian(n, 1e-3);
-  const Eigen::MatrixXd R = 2.0 * Eigen::MatrixXd::Random(n, 7);
-  bbw::BoxQpOptions a;
-  a.tol = 1e-12;
-  a.threads = 2;
-  a.admm_iterations = 200;
-  a.admm_tol = 1e-10;
-  a.admm_rho_scale = 1e-2;
-  a.admm_parallel_columns = false;
-  bbw::BoxQpOptions b = a;
-  b.admm_parallel_columns = true;
-  const auto ra = bbw::solve_box_qp(A, R, {}, a);
-  const auto rb = bbw::solve_box_qp(A, R, {}, b);
-  EXPECT_GT(rb.admm_iterations, 10);
-  EXPECT_NEAR(ra.admm_iterations, rb.admm_iterations, 5);
-  EXPECT_LT((ra.X - rb.X).cwiseAbs().maxCoeff(), 1e-9);
-  for (int j = 0; j < R.cols(); ++j) {
-    EXPECT_EQ(rb.columns[j].status, bbw::SolveStatus::converged);
-    EXPECT_LE(rb.columns[j].kkt, 1e-12);
-    // So close a prediction leaves (nearly) nothing for the exact phase.
-    EXPECT_LE(rb.columns[j].iterations, 2);
+  // 7 columns: one group a thread; 70: more groups than threads, none wider than 32.
+  for (int k : {7, 70}) {
+    SCOPED_TRACE(k);
+    const Eigen::MatrixXd R = 2.0 * Eigen::MatrixXd::Random(n, k);
+    bbw::BoxQpOptions a;
+    a.tol = 1e-12;
+    a.threads = 2;
+    a.admm_iterations = 200;
+    a.admm_tol = 1e-10;
+    a.admm_rho_scale = 1e-2;
+    a.admm_parallel_columns = false;
+    bbw::BoxQpOptions b = a;
+    b.admm_parallel_columns = true;
+    const auto ra = bbw::solve_box_qp(A, R, {}, a);
+    const auto rb = bbw::solve_box_qp(A, R, {}, b);
+    EXPECT_GT(rb.admm_iterations, 10);
+    EXPECT_NEAR(ra.admm_iterations, rb.admm_iterations, 5);
+    EXPECT_LT((ra.X - rb.X).cwiseAbs().maxCoeff(), 1e-9);
+    for (int j = 0; j < R.cols(); ++j) {
+      EXPECT_EQ(rb.columns[j].status, bbw::SolveStatus::converged);
+      EXPECT_LE(rb.columns[j].kkt, 1e-12);
+      // So close a prediction leaves (nearly) nothing for the exact phase.
+      EXPECT_LE(rb.columns[j].iterations, 2);
+    }
   }
 }
 
