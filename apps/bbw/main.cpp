@@ -37,8 +37,8 @@ void add_solver_options(CLI::App* app, BbwOptions& opt, std::string& normalize,
       ->check(CLI::NonNegativeNumber)
       ->capture_default_str();
   app->add_option("--admm-layout", opt.admm_layout,
-                  "groups (one ADMM loop per thread on a group of handles) | one (one loop, "
-                  "threaded BLAS)")
+                  "groups (one ADMM loop per thread on a group of handles) | one (one loop over "
+                  "all handles)")
       ->transform(CLI::CheckedTransformer(
           std::map<std::string, BbwOptions::AdmmLayout>{
               {"one", BbwOptions::AdmmLayout::one_loop},

@@ -23,8 +23,9 @@ struct BoxQpOptions {
   int admm_iterations = 0;  // at most this many
   double admm_tol = 1e-6;   // a column stops once max |x - z| is below this
   // Split the columns into groups (at least one a thread, at most 32 columns each), each
-  // running its own ADMM loop with single-threaded solves, instead of one loop solving all
-  // columns with threaded BLAS (measured in README.md, Performance).
+  // running its own ADMM loop with single-threaded solves, instead of one loop whose
+  // solves carry all columns on one thread (threaded BLAS only past 32 columns, where
+  // CHOLMOD's solve takes over; measured in README.md, Performance).
   bool admm_parallel_columns = true;
   double admm_rho = 0.0;  // 0: automatic, admm_rho_scale * mean(diag A)
   double admm_rho_scale = 1e-3;

@@ -38,8 +38,7 @@ struct BbwOptions {
   // converges more slowly there and exact iterations are cheap).
   double admm_tol = 0.0;
   // How ADMM runs: one loop per thread on a group of handles (each solving with the shared
-  // factor), or one loop over all handles whose solves use threaded BLAS (measured in
-  // README.md, Performance).
+  // factor), or one loop over all handles (measured in README.md, Performance).
   enum class AdmmLayout { thread_groups, one_loop } admm_layout = AdmmLayout::thread_groups;
   double admm_rho_scale = 3e-3;  // ADMM penalty rho = scale * mean(diag Q_ff)
   // Bytes the solve may allocate (0: no limit): before factorising, bbw() estimates its

@@ -363,9 +363,8 @@ BoxQpResult solve_box_qp(const Eigen::SparseMatrix<double>& A, const Eigen::Matr
       if (!f.factorize(Aperm, rho)) throw Error("solve_box_qp: A + rho I is not positive definite");
       res.factor_nnz = f.factor_nnz();
       // Columns are independent: with admm_parallel_columns each worker runs its own ADMM
-      // loop on a group of them (one BLAS thread and CHOLMOD workspace each, the factor
-      // shared and only read); otherwise one loop solves all live columns at once with
-      // threaded BLAS.
+      // loop on a group of them (a CHOLMOD workspace each, the factor shared and only
+      // read); otherwise one loop solves all live columns at once.
       // Memory 5, less when the history (2 mem n k doubles) would pass 1 GiB (thousands of
       // handles): mem 0 is plain ADMM, slower to predict but as exact in the end.
       const double per_slot = 2.0 * n * k * sizeof(double);

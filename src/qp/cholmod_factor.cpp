@@ -160,6 +160,12 @@ struct SolveContext::Impl {
   void solve(cholmod_factor* L, Eigen::Ref<Eigen::MatrixXd> B) {
     if (!L) throw std::logic_error("CholmodFactor::solve before factorize");
     if (B.size() == 0) return;
+    const int chunks = static_cast<int>((B.cols() + kSolveChunk - 1) / kSolveChunk);
+    if (L->is_super && L->is_ll && L->xtype == CHOLMOD_REAL && B.cols() >= 2 &&
+        chunks <= kMaxSolveChunks && supernodal_solve_available()) {
+      solve_rows(L, B, chunks);
+      return;
+    }
     cholmod_dense b;
     std::memset(&b, 0, sizeof(b));
     b.nrow = B.rows();
@@ -169,12 +175,6 @@ struct SolveContext::Impl {
     b.x = B.data();
     b.xtype = CHOLMOD_REAL;
     b.dtype = CHOLMOD_DOUBLE;
-    const int chunks = static_cast<int>((B.cols() + kSolveChunk - 1) / kSolveChunk);
-    if (L->is_super && L->is_ll && L->xtype == CHOLMOD_REAL && B.cols() >= 2 &&
-        chunks <= kMaxSolveChunks && supernodal_solve_available()) {
-      solve_rows(L, B, chunks);
-      return;
-    }
     if (!cholmod_solve2(CHOLMOD_A, L, &b, nullptr, &X_work, nullptr, &Y_work, &E_work, &common))
       throw std::runtime_error("CHOLMOD solve failed");
     for (Eigen::Index c = 0; c < B.cols(); ++c)
