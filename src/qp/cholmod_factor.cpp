@@ -131,7 +131,42 @@ struct CholmodFactor::Impl {
 CholmodFactor::CholmodFactor() : impl_(std::make_unique<Impl>()) {}
 CholmodFactor::~CholmodFactor() = default;
 
+namespace {
+
+// CHOLMOD 3 runs loops of its supernodal factorisation in OpenMP regions of a fixed 4
+// threads (CHOLMOD_OMP_NUM_THREADS, compiled in), whatever the core count and even inside
+// our own workers: on 2 cores that is up to 8 threads spinning and sleeping on futexes
+// (a quarter of the run in the kernel). Serial regions make the factorisations of the exact
+// phase about twice as fast, and the unconstrained baseline 1.5x (README, Performance).
+// The limit is OpenMP's max-active-levels, which libgomp (GCC >= 11) keeps per thread; it
+// is put back after the call, so a caller's own OpenMP is untouched. Looked up at run time:
+// libgomp is CHOLMOD's dependency, not ours, and a CHOLMOD without it needs nothing.
+class SerialOpenMpScope {
+ public:
+  SerialOpenMpScope() {
+    if (get_ && set_) {
+      old_ = get_();
+      if (old_ != 0) set_(0);
+    }
+  }
+  ~SerialOpenMpScope() {
+    if (get_ && set_ && old_ != 0) set_(old_);
+  }
+  SerialOpenMpScope(const SerialOpenMpScope&) = delete;
+  SerialOpenMpScope& operator=(const SerialOpenMpScope&) = delete;
+
+ private:
+  using GetFn = int (*)();
+  using SetFn = void (*)(int);
+  GetFn get_ = reinterpret_cast<GetFn>(dlsym(RTLD_DEFAULT, "omp_get_max_active_levels"));
+  SetFn set_ = reinterpret_cast<SetFn>(dlsym(RTLD_DEFAULT, "omp_set_max_active_levels"));
+  int old_ = 0;
+};
+
+}  // namespace
+
 bool CholmodFactor::factorize(const LowerCsc& A, double shift) {
+  const SerialOpenMpScope serial;
   if (impl_->L) cholmod_free_factor(&impl_->L, &impl_->c);
   cholmod_sparse s = view(A);
   impl_->L = cholmod_analyze(&s, &impl_->c);

@@ -2,6 +2,8 @@
 // agreement between its paths (threads, warm starts).
 #include <gtest/gtest.h>
 
+#include <dlfcn.h>
+
 #include <Eigen/SparseCholesky>
 #include <chrono>
 #include <random>
@@ -155,6 +157,33 @@ TEST(BoxQp, SharedFactorSolvesFromThreads) {
     }
   });
   for (const auto& X : out) EXPECT_EQ((X - ref).cwiseAbs().maxCoeff(), 0.0);
+}
+
+// A factorisation runs CHOLMOD's OpenMP regions serially, then gives the calling thread
+// back its own OpenMP setting, on the caller's thread and on a worker's.
+TEST(BoxQp, FactorisationLeavesTheCallersOpenMpSettingAlone) {
+  using GetFn = int (*)();
+  using SetFn = void (*)(int);
+  auto get = reinterpret_cast<GetFn>(dlsym(RTLD_DEFAULT, "omp_get_max_active_levels"));
+  auto set = reinterpret_cast<SetFn>(dlsym(RTLD_DEFAULT, "omp_set_max_active_levels"));
+  if (!get || !set) GTEST_SKIP() << "no OpenMP runtime in the process (CHOLMOD built without it)";
+  const SpMat A = chain_bilaplacian(300, 1e-3);
+  std::vector<int> all(300), scratch(300, -1);
+  for (int i = 0; i < 300; ++i) all[i] = i;
+  auto check = [&] {
+    const int before = get();
+    set(3);
+    bbw::detail::CholmodFactor f;
+    const bool ok = f.factorize(bbw::detail::principal_submatrix(A, all, scratch));
+    const int after = get();
+    set(before);
+    return ok && after == 3;
+  };
+  EXPECT_TRUE(check());
+  bool in_thread = false;
+  std::thread t([&] { in_thread = check(); });
+  t.join();
+  EXPECT_TRUE(in_thread);
 }
 
 // The supernodal kernel used for several right-hand sides agrees with CHOLMOD's own solve
