@@ -9,6 +9,7 @@
 #include "bbw/render.hpp"
 #include "cli_common.hpp"
 #include "commands.hpp"
+#include "huge_pages.hpp"
 #include "resources.hpp"
 
 namespace bbw::cli {
@@ -222,15 +223,16 @@ int run_bench_weights(const BenchWeightsArgs& a) {
     std::fprintf(stderr, "run %d: unconstrained %.4f s, bbw %.4f s (%s)\n", r + 1, u.seconds_solve,
                  t, res.brief_report().c_str());
   }
-  nlohmann::json j = {{"domain", a.domain},           {"handles", a.handles},
-                      {"vertices", D.V.rows()},       {"elements", D.T.rows()},
-                      {"weights", rig.bc.bc.cols()},  {"normalize", to_string(a.options.normalize)},
-                      {"threads", threads},           {"status", to_string(status)},
-                      {"max_kkt", max_kkt},           {"max_iterations", max_iter},
-                      {"unconstrained_s", best_unc},  {"bbw_s", best_bbw},
-                      {"ratio", best_bbw / best_unc}, {"total_iterations", total_iter},
-                      {"admm_iterations", admm_run},  {"warm_start_s", warm},
-                      {"active_set_s", active}};
+  nlohmann::json j = {
+      {"domain", a.domain},           {"handles", a.handles},
+      {"vertices", D.V.rows()},       {"elements", D.T.rows()},
+      {"weights", rig.bc.bc.cols()},  {"normalize", to_string(a.options.normalize)},
+      {"threads", threads},           {"status", to_string(status)},
+      {"max_kkt", max_kkt},           {"max_iterations", max_iter},
+      {"unconstrained_s", best_unc},  {"bbw_s", best_bbw},
+      {"ratio", best_bbw / best_unc}, {"total_iterations", total_iter},
+      {"admm_iterations", admm_run},  {"warm_start_s", warm},
+      {"active_set_s", active},       {"malloc_huge_pages", malloc_uses_huge_pages()}};
   std::printf("%s\n", j.dump().c_str());
   return status == SolveStatus::converged ? kOk : kNotConverged;
 }

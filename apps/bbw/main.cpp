@@ -8,6 +8,7 @@
 #include "bbw/examples.hpp"
 #include "cli_common.hpp"
 #include "commands.hpp"
+#include "huge_pages.hpp"
 #include "resources.hpp"
 
 using namespace bbw;
@@ -80,6 +81,7 @@ void add_meshing_options(CLI::App* app, MeshingOptions& m) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  restart_with_huge_pages(argv);
   CLI::App app{"bbw: bounded biharmonic weights for real-time deformation"};
   app.require_subcommand(1);
 

@@ -134,6 +134,33 @@ TEST_F(Cli, BenchPrintsJsonWithRatio) {
   EXPECT_EQ(j["status"], "converged");
 }
 
+// bbw restarts itself with glibc's malloc on transparent huge pages where the kernel has
+// them, unless GLIBC_TUNABLES already says otherwise; `bench` reports which.
+TEST_F(Cli, BenchReportsMallocHugePages) {
+  auto bench_says = [&] {
+    EXPECT_EQ(run_bbw("bench weights " + p("bar.obj") + " " + p("bar.tgf"), dir_).code, 0);
+    std::ifstream f(dir_ / "stdout.txt");
+    std::string line, last;
+    while (std::getline(f, line))
+      if (!line.empty()) last = line;
+    return nlohmann::json::parse(last)["malloc_huge_pages"].get<bool>();
+  };
+  const char* old = std::getenv("GLIBC_TUNABLES");
+  const std::string saved = old ? old : "";
+  std::ifstream thp("/sys/kernel/mm/transparent_hugepage/enabled");
+  std::string modes;
+  const bool kernel_has_them =
+      std::getline(thp, modes) && modes.find("[never]") == std::string::npos;
+  unsetenv("GLIBC_TUNABLES");
+  EXPECT_EQ(bench_says(), kernel_has_them);
+  setenv("GLIBC_TUNABLES", "glibc.malloc.hugetlb=0", 1);
+  EXPECT_FALSE(bench_says());
+  if (old)
+    setenv("GLIBC_TUNABLES", saved.c_str(), 1);
+  else
+    unsetenv("GLIBC_TUNABLES");
+}
+
 TEST_F(Cli, DemoWritesWeightsAndPicture) {
   const CliRun r = run_bbw("demo -o " + p("demo"), dir_);
   ASSERT_EQ(r.code, 0) << r.err;
