@@ -32,7 +32,9 @@ struct BbwOptions {
   // At most this many (Anderson-accelerated) ADMM iterations on all handles at once, with
   // one shared factorisation, to predict the active sets before the exact phase; a handle
   // stops once its max |x - z| <= admm_tol. 0 starts from the unconstrained solution.
-  int admm_iterations = 500;
+  // The cap binds only where ADMM has not settled by then: on the armadillo 500, 1000,
+  // 1500 and 2000 iterations gave 61, 43-44, 41 and 49 s in all (README, Performance).
+  int admm_iterations = 1000;
   // 0: automatic, 1e-8 on tets (their exact factorisations are dear, and a prediction
   // that close leaves about one exact iteration a handle), 1e-6 on triangles (ADMM
   // converges more slowly there and exact iterations are cheap).
