@@ -159,8 +159,9 @@ TEST(BoxQp, SharedFactorSolvesFromThreads) {
   for (const auto& X : out) EXPECT_EQ((X - ref).cwiseAbs().maxCoeff(), 0.0);
 }
 
-// A factorisation runs CHOLMOD's OpenMP regions serially, then gives the calling thread
-// back its own OpenMP setting, on the caller's thread and on a worker's.
+// A factorisation turns CHOLMOD's OpenMP regions serial for its own duration only (what
+// that buys is measured by `bbw bench weights`, README): the calling thread gets its own
+// OpenMP setting back, on the caller's thread and on a worker's.
 TEST(BoxQp, FactorisationLeavesTheCallersOpenMpSettingAlone) {
   using GetFn = int (*)();
   using SetFn = void (*)(int);
