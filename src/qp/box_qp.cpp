@@ -55,8 +55,9 @@ double projected_norm(const Eigen::VectorXd& x, const Eigen::VectorXd& g,
 
 struct Problem {
   const Eigen::SparseMatrix<double>& A;
-  const Eigen::VectorXd& diag;  // diagonal of A
-  const std::vector<int>& pos;  // position of each row in the global ordering
+  const Eigen::VectorXd& diag;    // diagonal of A
+  const std::vector<int>& perm;   // the global ordering: perm[q] is the q-th pivot
+  const detail::LowerCsc& Aperm;  // lower triangle of A(perm, perm)
   const KktScale& scale;
 };
 
@@ -77,7 +78,7 @@ HandleReport solve_column(const Problem& P, int j, const Eigen::VectorXd& r,
   const int n = static_cast<int>(A.rows());
   HandleReport rep;
   Eigen::VectorXd x(n), g(n), xc(n);
-  std::vector<int> free_list;
+  std::vector<int> free_list, free_pos;
   std::unordered_set<std::uint64_t> seen;
   int change_limit = n;  // shrinks when the iteration cycles
   double best_kkt = INFINITY;
@@ -90,19 +91,21 @@ HandleReport solve_column(const Problem& P, int j, const Eigen::VectorXd& r,
     }
     rep.iterations = it;
     // Free set in the global pivot order: the restriction of a good ordering of A is a
-    // good ordering of its principal submatrix.
+    // good ordering of its principal submatrix, taken from the permuted A without a sort.
     free_list.clear();
-    for (int i = 0; i < n; ++i)
-      if (state[i] == kFree) free_list.push_back(i);
-    std::sort(free_list.begin(), free_list.end(),
-              [&](int a, int b) { return P.pos[a] < P.pos[b]; });
+    free_pos.clear();
+    for (int q = 0; q < n; ++q)
+      if (state[P.perm[q]] == kFree) {
+        free_pos.push_back(q);
+        free_list.push_back(P.perm[q]);
+      }
     for (int i = 0; i < n; ++i) x[i] = state[i] == kUpper ? 1.0 : 0.0;
     if (!free_list.empty()) {
       // rhs = r_F - A_{F,U} * 1 (the lower-active entries are 0).
       Eigen::MatrixXd rhs(free_list.size(), 1);
       g.noalias() = A * x;  // A * x_fixed
       for (size_t k = 0; k < free_list.size(); ++k) rhs(k, 0) = r[free_list[k]] - g[free_list[k]];
-      detail::LowerCsc sub = detail::principal_submatrix(A, free_list, scratch);
+      detail::LowerCsc sub = detail::ordered_principal_submatrix(P.Aperm, free_pos, scratch);
       if (!factor.factorize(sub)) {
         rep.status = SolveStatus::numerical_failure;
         break;
@@ -316,14 +319,12 @@ BoxQpResult solve_box_qp(const Eigen::SparseMatrix<double>& A, const Eigen::Matr
   auto t0 = Clock::now();
   double lnz = 0.0;
   const std::vector<int> perm = detail::fill_reducing_ordering(A, &lnz);
-  std::vector<int> pos(n);
-  for (int q = 0; q < n; ++q) pos[perm[q]] = q;
   res.seconds_analyse = seconds_since(t0);
 
   // Peak memory, before anything large is allocated: the warm start holds the shared
   // factor, the permuted matrix and its n x k work arrays (ADMM: nine of them plus the
   // Anderson history); the exact phase holds one reduced factor and work vectors per
-  // thread. Both hold X, X0 and the active-set labels.
+  // thread, and the permuted matrix its blocks come from. Both hold X, X0 and the active-set labels.
   {
     const double nk = double(n) * k, F = detail::factor_bytes_for(lnz);
     const double both = 2.0 * nk * sizeof(double) + nk;
@@ -332,7 +333,8 @@ BoxQpResult solve_box_qp(const Eigen::SparseMatrix<double>& A, const Eigen::Matr
     const double warm =
         F + 1.5 * A.nonZeros() * (sizeof(double) + sizeof(int)) +
         (opt.admm_iterations > 0 ? (9.0 + 2.0 * admm_mem) * nk : 1.0 * nk) * sizeof(double);
-    const double exact = res.threads * (F + n * (sizeof(int) + 8.0 * sizeof(double)));
+    const double exact = res.threads * (F + n * (sizeof(int) + 8.0 * sizeof(double))) +
+                         0.6 * A.nonZeros() * (sizeof(double) + sizeof(int));  // A(perm, perm)
     res.memory_estimate = both + std::max(warm, exact);
     res.factor_nnz = lnz;
     check_memory(res.memory_estimate, opt.max_memory,
@@ -346,9 +348,10 @@ BoxQpResult solve_box_qp(const Eigen::SparseMatrix<double>& A, const Eigen::Matr
   std::vector<int> scratch(n, -1);
   Eigen::MatrixXd X0(n, k);
   std::vector<std::vector<char>> state0(k, std::vector<char>(n, kFree));
+  // Kept for the exact phase, which takes its free blocks from it.
+  const detail::LowerCsc Aperm = detail::principal_submatrix(A, perm, scratch);
   {
     detail::CholmodFactor f;
-    const detail::LowerCsc Aperm = detail::principal_submatrix(A, perm, scratch);
     auto to_perm = [&](const Eigen::MatrixXd& M) {
       Eigen::MatrixXd B(n, M.cols());
       for (int q = 0; q < n; ++q) B.row(q) = M.row(perm[q]);
@@ -433,7 +436,7 @@ BoxQpResult solve_box_qp(const Eigen::SparseMatrix<double>& A, const Eigen::Matr
   std::vector<std::vector<int>> scratches(res.threads, std::vector<int>(n, -1));
   for (auto& f : factors) f = std::make_unique<detail::CholmodFactor>();
   const Eigen::VectorXd diag = A.diagonal();
-  const Problem P{A, diag, pos, kkt_scale};
+  const Problem P{A, diag, perm, Aperm, kkt_scale};
   res.X = X0.cwiseMax(0.0).cwiseMin(1.0);
   detail::parallel_for(k, res.threads, [&](int j, int w) {
     res.columns[j] =

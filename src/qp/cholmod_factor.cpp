@@ -65,6 +65,30 @@ LowerCsc principal_submatrix(const Eigen::SparseMatrix<double>& A, const std::ve
   return out;
 }
 
+LowerCsc ordered_principal_submatrix(const LowerCsc& P, const std::vector<int>& F,
+                                     std::vector<int>& scratch) {
+  const int m = static_cast<int>(F.size());
+  for (int k = 0; k < m; ++k) scratch[F[k]] = k;
+  LowerCsc out;
+  out.n = m;
+  out.p.assign(m + 1, 0);
+  for (int k = 0; k < m; ++k) {
+    int cnt = 0;
+    for (int t = P.p[F[k]]; t < P.p[F[k] + 1]; ++t) cnt += scratch[P.i[t]] >= 0;
+    out.p[k + 1] = out.p[k] + cnt;
+  }
+  out.i.resize(out.p[m]);
+  out.x.resize(out.p[m]);
+  for (int k = 0, q = 0; k < m; ++k)
+    for (int t = P.p[F[k]]; t < P.p[F[k] + 1]; ++t)
+      if (const int r = scratch[P.i[t]]; r >= 0) {
+        out.i[q] = r;  // increasing with P.i[t], since F is
+        out.x[q++] = P.x[t];
+      }
+  for (int k = 0; k < m; ++k) scratch[F[k]] = -1;
+  return out;
+}
+
 namespace {
 
 cholmod_sparse view(const LowerCsc& A) {

@@ -24,6 +24,12 @@ LowerCsc lower_of(const Eigen::SparseMatrix<double>& A);
 LowerCsc principal_submatrix(const Eigen::SparseMatrix<double>& A, const std::vector<int>& S,
                              std::vector<int>& scratch);
 
+// Lower triangle of P(F,F) for the lower triangle P of a symmetric matrix, with F
+// positions of P in increasing order: rows stay sorted, so no sort is needed (the free
+// blocks of the exact phase, in the global pivot order). `scratch` as above (#P ints).
+LowerCsc ordered_principal_submatrix(const LowerCsc& P, const std::vector<int>& F,
+                                     std::vector<int>& scratch);
+
 // A fill-reducing ordering of the symmetric A (CHOLMOD's choice among AMD / METIS /
 // nested dissection): perm[k] is the k-th pivot. *factor_nnz, when given, receives the
 // non-zeros of the Cholesky factor in that ordering (from the symbolic analysis).

@@ -5,6 +5,7 @@
 #include <dlfcn.h>
 
 #include <Eigen/SparseCholesky>
+#include <algorithm>
 #include <chrono>
 #include <random>
 #include <thread>
@@ -219,6 +220,32 @@ TEST(BoxQp, SupernodalKernelMatchesCholmodSolve) {
       f.solve(x);
       EXPECT_LE((X.col(c) - x.col(0)).cwiseAbs().maxCoeff(), 1e-10 * x.cwiseAbs().maxCoeff());
     }
+  }
+}
+
+// The exact phase's free blocks, taken from the permuted matrix without sorting, are the
+// principal submatrices of A in the global pivot order, entry for entry.
+TEST(BoxQp, OrderedSubmatrixOfThePermutedMatrixIsThePrincipalSubmatrix) {
+  const SpMat A = chain_bilaplacian(200, 1e-3);
+  std::vector<int> perm(200);
+  for (int q = 0; q < 200; ++q) perm[q] = (q * 77) % 200;  // a scrambled order
+  std::vector<int> scratch(200, -1);
+  const bbw::detail::LowerCsc P = bbw::detail::principal_submatrix(A, perm, scratch);
+  std::mt19937 rng(5);
+  for (int trial = 0; trial < 5; ++trial) {
+    std::vector<int> F, S;  // positions in perm, increasing; the vertices there
+    for (int q = 0; q < 200; ++q)
+      if (rng() % 3 != 0) {
+        F.push_back(q);
+        S.push_back(perm[q]);
+      }
+    const bbw::detail::LowerCsc a = bbw::detail::ordered_principal_submatrix(P, F, scratch);
+    const bbw::detail::LowerCsc b = bbw::detail::principal_submatrix(A, S, scratch);
+    EXPECT_EQ(a.n, b.n);
+    EXPECT_EQ(a.p, b.p);
+    EXPECT_EQ(a.i, b.i);
+    EXPECT_EQ(a.x, b.x);
+    EXPECT_TRUE(std::all_of(scratch.begin(), scratch.end(), [](int v) { return v == -1; }));
   }
 }
 
