@@ -29,11 +29,26 @@ using detail::seconds_since;
 
 enum : char { kFree = 0, kLower = 1, kUpper = 2 };
 
-// g = A x - r for one column.
-void gradient(const Eigen::SparseMatrix<double>& A, const Eigen::VectorXd& x,
-              const Eigen::VectorXd& r, Eigen::VectorXd& g) {
-  g.noalias() = A * x;
-  g -= r;
+// g = A x - r and e, the bound on the rounding error of each g_i (gradient_rounding), in
+// one pass over the columns of A that x does not zero.
+void gradient_and_rounding(const Eigen::SparseMatrix<double>& A, const Eigen::VectorXd& x,
+                           const Eigen::VectorXd& r, Eigen::VectorXd& g, Eigen::VectorXd& e) {
+  g.setZero(A.rows());
+  e.setZero(A.rows());
+  for (int c = 0; c < A.outerSize(); ++c) {
+    const double xv = x[c];
+    if (xv == 0.0) continue;
+    for (Eigen::SparseMatrix<double>::InnerIterator it(A, c); it; ++it) {
+      const double t = it.value() * xv;
+      g[it.row()] += t;
+      e[it.row()] += std::abs(t);
+    }
+  }
+  if (r.size() == g.size()) {
+    g -= r;
+    e += r.cwiseAbs();
+  }
+  e *= 64.0 * std::numeric_limits<double>::epsilon();
 }
 
 // Max projected-gradient term, each less its rounding bound e_i.
@@ -77,7 +92,7 @@ HandleReport solve_column(const Problem& P, int j, const Eigen::VectorXd& r,
   const Eigen::SparseMatrix<double>& A = P.A;
   const int n = static_cast<int>(A.rows());
   HandleReport rep;
-  Eigen::VectorXd x(n), g(n), xc(n);
+  Eigen::VectorXd x(n), g(n), xc(n), rounding(n);
   std::vector<int> free_list, free_pos;
   std::unordered_set<std::uint64_t> seen;
   int change_limit = n;  // shrinks when the iteration cycles
@@ -101,9 +116,12 @@ HandleReport solve_column(const Problem& P, int j, const Eigen::VectorXd& r,
       }
     for (int i = 0; i < n; ++i) x[i] = state[i] == kUpper ? 1.0 : 0.0;
     if (!free_list.empty()) {
-      // rhs = r_F - A_{F,U} * 1 (the lower-active entries are 0).
+      // rhs = r_F - A_{F,U} * 1 (the lower-active entries are 0): the upper columns only.
       Eigen::MatrixXd rhs(free_list.size(), 1);
-      g.noalias() = A * x;  // A * x_fixed
+      g.setZero();
+      for (int c = 0; c < n; ++c)
+        if (state[c] == kUpper)
+          for (Eigen::SparseMatrix<double>::InnerIterator e(A, c); e; ++e) g[e.row()] += e.value();
       for (size_t k = 0; k < free_list.size(); ++k) rhs(k, 0) = r[free_list[k]] - g[free_list[k]];
       detail::LowerCsc sub = detail::ordered_principal_submatrix(P.Aperm, free_pos, scratch);
       if (!factor.factorize(sub)) {
@@ -115,9 +133,8 @@ HandleReport solve_column(const Problem& P, int j, const Eigen::VectorXd& r,
     }
     // Certificate on the iterate clipped to the box: the answer we would return.
     xc = x.cwiseMax(0.0).cwiseMin(1.0);
-    gradient(A, xc, r, g);
-    const double kkt =
-        projected_norm(xc, g, gradient_rounding(A, xc, r)) / scale_at(P.scale, j, xc);
+    gradient_and_rounding(A, xc, r, g, rounding);
+    const double kkt = projected_norm(xc, g, rounding) / scale_at(P.scale, j, xc);
     if (kkt < best_kkt) {
       best_kkt = kkt;
       best = xc;
@@ -126,8 +143,12 @@ HandleReport solve_column(const Problem& P, int j, const Eigen::VectorXd& r,
       rep.status = SolveStatus::converged;
       break;
     }
-    // Active-set update from the unclipped iterate and its gradient.
-    gradient(A, x, r, g);
+    // Active-set update from the unclipped iterate and its gradient: g plus the columns
+    // that clipping changed.
+    for (int c = 0; c < n; ++c)
+      if (const double d = x[c] - xc[c]; d != 0.0)
+        for (Eigen::SparseMatrix<double>::InnerIterator e(A, c); e; ++e)
+          g[e.row()] += e.value() * d;
     struct Change {
       int i;
       char to;
@@ -253,19 +274,16 @@ int admm_group(const AdmmSetup& s, const std::vector<int>& cols, Eigen::MatrixXd
 
 double projected_gradient_norm(const Eigen::SparseMatrix<double>& A, const Eigen::VectorXd& x,
                                const Eigen::VectorXd& r) {
-  Eigen::VectorXd g;
-  gradient(A, x, r, g);
-  return projected_norm(x, g, gradient_rounding(A, x, r));
+  Eigen::VectorXd g, e;
+  gradient_and_rounding(A, x, r, g, e);
+  return projected_norm(x, g, e);
 }
 
 Eigen::VectorXd gradient_rounding(const Eigen::SparseMatrix<double>& A, const Eigen::VectorXd& x,
                                   const Eigen::VectorXd& r) {
-  Eigen::VectorXd e = Eigen::VectorXd::Zero(A.rows());
-  for (int c = 0; c < A.outerSize(); ++c)
-    for (Eigen::SparseMatrix<double>::InnerIterator it(A, c); it; ++it)
-      e[it.row()] += std::abs(it.value() * x[c]);
-  if (r.size() == e.size()) e += r.cwiseAbs();
-  return 64.0 * std::numeric_limits<double>::epsilon() * e;
+  Eigen::VectorXd g, e;
+  gradient_and_rounding(A, x, r, g, e);
+  return e;
 }
 
 Eigen::MatrixXd solve_unconstrained(const Eigen::SparseMatrix<double>& A,
@@ -324,7 +342,8 @@ BoxQpResult solve_box_qp(const Eigen::SparseMatrix<double>& A, const Eigen::Matr
   // Peak memory, before anything large is allocated: the warm start holds the shared
   // factor, the permuted matrix and its n x k work arrays (ADMM: nine of them plus the
   // Anderson history); the exact phase holds one reduced factor and work vectors per
-  // thread, and the permuted matrix its blocks come from. Both hold X, X0 and the active-set labels.
+  // thread, and the permuted matrix its blocks come from. Both hold X, X0 and the active-set
+  // labels.
   {
     const double nk = double(n) * k, F = detail::factor_bytes_for(lnz);
     const double both = 2.0 * nk * sizeof(double) + nk;
