@@ -205,7 +205,8 @@ bool CholmodFactor::factorize(const LowerCsc& A, double shift) {
 struct SolveContext::Impl {
   cholmod_common common;
   cholmod_dense *X_work = nullptr, *Y_work = nullptr, *E_work = nullptr;
-  Impl() {
+  bool cholmod_only;
+  explicit Impl(bool cholmod_only_) : cholmod_only(cholmod_only_) {
     cholmod_start(&common);
     common.print = 0;
     common.error_handler = nullptr;
@@ -220,7 +221,10 @@ struct SolveContext::Impl {
     if (!L) throw std::logic_error("CholmodFactor::solve before factorize");
     if (B.size() == 0) return;
     const int chunks = static_cast<int>((B.cols() + kSolveChunk - 1) / kSolveChunk);
-    if (L->is_super && L->is_ll && L->xtype == CHOLMOD_REAL && B.cols() >= 2 &&
+    // One right-hand side too: CHOLMOD's single-column solve calls BLAS per supernode, and
+    // OpenBLAS serialises concurrent calls on a lock (the coupled solve of the hand spent
+    // 43 s of 115 s in the kernel on it; 6 s of 78 s with ours).
+    if (!cholmod_only && L->is_super && L->is_ll && L->xtype == CHOLMOD_REAL &&
         chunks <= kMaxSolveChunks && supernodal_solve_available()) {
       solve_rows(L, B, chunks);
       return;
@@ -274,7 +278,7 @@ struct SolveContext::Impl {
   }
 };
 
-SolveContext::SolveContext() : impl_(std::make_unique<Impl>()) {}
+SolveContext::SolveContext(bool cholmod_only) : impl_(std::make_unique<Impl>(cholmod_only)) {}
 SolveContext::~SolveContext() = default;
 
 void CholmodFactor::solve(Eigen::Ref<Eigen::MatrixXd> B, SolveContext& context) const {

@@ -47,7 +47,9 @@ inline double factor_bytes_for(double nnz) {
 // factor at the same time (CholmodFactor::solve(B, context) only reads the factor).
 class SolveContext {
  public:
-  SolveContext();
+  // cholmod_only: every solve through CHOLMOD's own (the reference our kernel is tested
+  // against); otherwise ours takes 1..32 right-hand sides on a supernodal LL' factor.
+  explicit SolveContext(bool cholmod_only = false);
   ~SolveContext();
   SolveContext(const SolveContext&) = delete;
   SolveContext& operator=(const SolveContext&) = delete;

@@ -188,9 +188,9 @@ TEST(BoxQp, FactorisationLeavesTheCallersOpenMpSettingAlone) {
   EXPECT_TRUE(in_thread);
 }
 
-// The supernodal kernel used for several right-hand sides agrees with CHOLMOD's own solve
-// (one right-hand side at a time) on a grid bilaplacian, whose factor has supernodes of
-// all sizes, for every number of right-hand-side chunks and a partial last chunk.
+// Our supernodal kernel agrees with CHOLMOD's own solve (one right-hand side at a time) on
+// a grid bilaplacian, whose factor has supernodes of all sizes, for one right-hand side,
+// every number of chunks and a partial last chunk.
 TEST(BoxQp, SupernodalKernelMatchesCholmodSolve) {
   const int m = 40, n = m * m;
   std::vector<Eigen::Triplet<double>> t;
@@ -210,14 +210,15 @@ TEST(BoxQp, SupernodalKernelMatchesCholmodSolve) {
   std::vector<int> scratch(n, -1);
   bbw::detail::CholmodFactor f;
   ASSERT_TRUE(f.factorize(bbw::detail::principal_submatrix(A, perm, scratch)));
-  for (int k : {2, 7, 8, 9, 16, 20, 32, 33}) {
+  bbw::detail::SolveContext reference(/*cholmod_only=*/true);
+  for (int k : {1, 2, 7, 8, 9, 16, 20, 32, 33}) {
     SCOPED_TRACE(k);
     const Eigen::MatrixXd R = Eigen::MatrixXd::Random(n, k);
     Eigen::MatrixXd X = R;
     f.solve(X);
     for (int c = 0; c < k; ++c) {
-      Eigen::MatrixXd x = R.col(c);  // one column: CHOLMOD's solve
-      f.solve(x);
+      Eigen::MatrixXd x = R.col(c);  // one column through CHOLMOD's solve
+      f.solve(x, reference);
       EXPECT_LE((X.col(c) - x.col(0)).cwiseAbs().maxCoeff(), 1e-10 * x.cwiseAbs().maxCoeff());
     }
   }
