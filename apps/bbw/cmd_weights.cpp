@@ -45,9 +45,13 @@ nlohmann::json report_json(const Eigen::MatrixXd& V, const Eigen::MatrixXi& T, c
   json per = json::array();
   for (size_t q = 0; q < res.handles.size(); ++q) {
     const HandleReport& h = res.handles[q];
-    json e = {
-        {"status", to_string(h.status)}, {"iterations", h.iterations}, {"kkt", h.kkt},
-        {"at_lower", h.at_lower},        {"at_upper", h.at_upper},     {"seconds", h.seconds}};
+    json e = {{"status", to_string(h.status)},
+              {"iterations", h.iterations},
+              {"local_iterations", h.local_iterations},
+              {"kkt", h.kkt},
+              {"at_lower", h.at_lower},
+              {"at_upper", h.at_upper},
+              {"seconds", h.seconds}};
     if (opt.normalize != Normalize::constraint) e["name"] = weight_name(H, static_cast<int>(q));
     per.push_back(e);
   }
@@ -197,7 +201,7 @@ int run_bench_weights(const BenchWeightsArgs& a) {
   const Domain& D = rig.file.domain;
   double best_unc = INFINITY, best_bbw = INFINITY, max_kkt = 0.0;
   int max_iter = 0, threads = 1;
-  long total_iter = 0;
+  long total_iter = 0, local_iter = 0;
   double warm = 0.0, active = 0.0;
   int admm_run = 0;
   SolveStatus status = SolveStatus::converged;
@@ -212,10 +216,11 @@ int run_bench_weights(const BenchWeightsArgs& a) {
     max_kkt = std::max(max_kkt, res.kkt);
     status = res.status;
     threads = res.threads;
-    total_iter = 0;
+    total_iter = local_iter = 0;
     for (const auto& h : res.handles) {
       max_iter = std::max(max_iter, h.iterations);
       total_iter += h.iterations;
+      local_iter += h.local_iterations;
     }
     warm = res.timings.warm_start;
     admm_run = res.admm_iterations;
@@ -223,16 +228,25 @@ int run_bench_weights(const BenchWeightsArgs& a) {
     std::fprintf(stderr, "run %d: unconstrained %.4f s, bbw %.4f s (%s)\n", r + 1, u.seconds_solve,
                  t, res.brief_report().c_str());
   }
-  nlohmann::json j = {
-      {"domain", a.domain},           {"handles", a.handles},
-      {"vertices", D.V.rows()},       {"elements", D.T.rows()},
-      {"weights", rig.bc.bc.cols()},  {"normalize", to_string(a.options.normalize)},
-      {"threads", threads},           {"status", to_string(status)},
-      {"max_kkt", max_kkt},           {"max_iterations", max_iter},
-      {"unconstrained_s", best_unc},  {"bbw_s", best_bbw},
-      {"ratio", best_bbw / best_unc}, {"total_iterations", total_iter},
-      {"admm_iterations", admm_run},  {"warm_start_s", warm},
-      {"active_set_s", active},       {"malloc_huge_pages", malloc_uses_huge_pages()}};
+  nlohmann::json j = {{"domain", a.domain},
+                      {"handles", a.handles},
+                      {"vertices", D.V.rows()},
+                      {"elements", D.T.rows()},
+                      {"weights", rig.bc.bc.cols()},
+                      {"normalize", to_string(a.options.normalize)},
+                      {"threads", threads},
+                      {"status", to_string(status)},
+                      {"max_kkt", max_kkt},
+                      {"max_iterations", max_iter},
+                      {"unconstrained_s", best_unc},
+                      {"bbw_s", best_bbw},
+                      {"ratio", best_bbw / best_unc},
+                      {"total_iterations", total_iter},
+                      {"local_iterations", local_iter},
+                      {"admm_iterations", admm_run},
+                      {"warm_start_s", warm},
+                      {"active_set_s", active},
+                      {"malloc_huge_pages", malloc_uses_huge_pages()}};
   std::printf("%s\n", j.dump().c_str());
   return status == SolveStatus::converged ? kOk : kNotConverged;
 }

@@ -45,6 +45,11 @@ void add_solver_options(CLI::App* app, BbwOptions& opt, std::string& normalize,
               {"one", BbwOptions::AdmmLayout::one_loop},
               {"groups", BbwOptions::AdmmLayout::thread_groups}},
           CLI::ignore_case));
+  app->add_option("--local-rings", opt.local_rings,
+                  "exact phase: iterations whose changes lie within this many rings of a small "
+                  "region solve on it alone (0: every iteration on the whole free set)")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
   app->add_option("--max-memory", max_memory,
                   "refuse, before factorising, a solve estimated to need more memory than this "
                   "(e.g. 8G; 0: no limit; default: the memory available now)");

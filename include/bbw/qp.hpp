@@ -29,6 +29,16 @@ struct BoxQpOptions {
   bool admm_parallel_columns = true;
   double admm_rho = 0.0;  // 0: automatic, admm_rho_scale * mean(diag A)
   double admm_rho_scale = 1e-3;
+  // Exact phase: an iteration whose label changes, and the free values they leave off
+  // their equations, lie with `local_rings` rings of A's graph around them in less than
+  // `local_fraction` of the free set solves on that region alone, holding every other
+  // value (a much smaller factorisation); 0 rings: every iteration solves on the whole
+  // free set. A global step follows whenever a local one leaves no label to change.
+  int local_rings = 2;
+  double local_fraction = 0.7;
+  // Label changes whose violation is below small_change * tol * (KKT denominator) wait
+  // while larger ones exist (0: every change is taken at once).
+  double small_change = 0.1;
   // Bytes the solve may allocate (0: no limit). Before factorising, the solve estimates its
   // peak from the symbolic analysis and throws ResourceLimit, with the estimate, when it
   // is larger.

@@ -43,6 +43,10 @@ struct BbwOptions {
   // factor), or one loop over all handles (measured in README.md, Performance).
   enum class AdmmLayout { thread_groups, one_loop } admm_layout = AdmmLayout::thread_groups;
   double admm_rho_scale = 3e-3;  // ADMM penalty rho = scale * mean(diag Q_ff)
+  // Exact phase: an iteration whose label changes lie, with this many rings (of Q's graph)
+  // around them, in a small part of the free set solves on that region alone, holding the
+  // other values (0: every iteration factorises the whole free set; README, Performance).
+  int local_rings = 2;
   // Bytes the solve may allocate (0: no limit): before factorising, bbw() estimates its
   // peak from the symbolic analysis and throws ResourceLimit with the estimate when it is
   // larger, instead of being killed by the system later.
@@ -65,11 +69,12 @@ const char* to_string(SolveStatus s);
 
 struct HandleReport {
   SolveStatus status = SolveStatus::converged;
-  int iterations = 0;    // active-set iterations
-  double kkt = 0.0;      // KKT relative residual of the raw solution
-  int at_lower = 0;      // free vertices with w = 0
-  int at_upper = 0;      // free vertices with w = 1
-  double seconds = 0.0;  // wall time spent on this handle
+  int iterations = 0;        // active-set iterations
+  int local_iterations = 0;  // of which solved on a region of the free set only
+  double kkt = 0.0;          // KKT relative residual of the raw solution
+  int at_lower = 0;          // free vertices with w = 0
+  int at_upper = 0;          // free vertices with w = 1
+  double seconds = 0.0;      // wall time spent on this handle
 };
 
 struct BbwTimings {

@@ -10,6 +10,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <limits>
 #include <memory>
 #include <thread>
@@ -83,7 +84,38 @@ double scale_at(const KktScale& s, int j, const Eigen::VectorXd& x) {
   return m > 0.0 ? m : 1.0;
 }
 
+// Marks, in `mark`, the vertices within `rings` steps of `seeds` in the graph of A.
+// Returns the number marked.
+int mark_rings(const Eigen::SparseMatrix<double>& A, const std::vector<int>& seeds, int rings,
+               std::vector<char>& mark, std::vector<int>& front, std::vector<int>& next) {
+  int count = 0;
+  front.clear();
+  for (int i : seeds)
+    if (!mark[i]) {
+      mark[i] = 1;
+      front.push_back(i);
+      ++count;
+    }
+  for (int r = 0; r < rings && !front.empty(); ++r) {
+    next.clear();
+    for (int c : front)
+      for (Eigen::SparseMatrix<double>::InnerIterator e(A, c); e; ++e)
+        if (!mark[e.row()]) {
+          mark[e.row()] = 1;
+          next.push_back(static_cast<int>(e.row()));
+          ++count;
+        }
+    front.swap(next);
+  }
+  return count;
+}
+
 // One column: primal-dual active set from the initial state, to the KKT tolerance.
+// Each iteration solves exactly on a free set: the whole free set (a global step), or,
+// when the labels change only in a small region, the free vertices of that region and a
+// few rings around it with every other value held (a local step: a small factorisation;
+// PDAS moves the free boundary about a ring an iteration, so most iterations only touch a
+// band). A global step follows whenever a local one leaves nothing to relabel.
 HandleReport solve_column(const Problem& P, int j, const Eigen::VectorXd& r,
                           std::vector<char> state, Eigen::Ref<Eigen::VectorXd> x_out,
                           const BoxQpOptions& opt, detail::CholmodFactor& factor,
@@ -98,6 +130,11 @@ HandleReport solve_column(const Problem& P, int j, const Eigen::VectorXd& r,
   int change_limit = n;  // shrinks when the iteration cycles
   double best_kkt = INFINITY;
   Eigen::VectorXd best = x_out;
+  // Local steps: the region (in_region), its free vertices (in_solve), BFS work lists.
+  std::vector<char> in_region(n, 0), in_solve(n, 0);
+  std::vector<int> seeds, front, next;
+  bool local = false;
+  const int rings = opt.local_rings;
   rep.status = SolveStatus::max_iterations;
   for (int it = 1; it <= opt.max_iter; ++it) {
     if (opt.cancel && opt.cancel->load()) {
@@ -109,20 +146,31 @@ HandleReport solve_column(const Problem& P, int j, const Eigen::VectorXd& r,
     // good ordering of its principal submatrix, taken from the permuted A without a sort.
     free_list.clear();
     free_pos.clear();
-    for (int q = 0; q < n; ++q)
-      if (state[P.perm[q]] == kFree) {
+    for (int q = 0; q < n; ++q) {
+      const int v = P.perm[q];
+      if (state[v] == kFree && (!local || in_region[v])) {
         free_pos.push_back(q);
-        free_list.push_back(P.perm[q]);
+        free_list.push_back(v);
       }
-    for (int i = 0; i < n; ++i) x[i] = state[i] == kUpper ? 1.0 : 0.0;
+    }
+    // Held values: the bounds of the labelled vertices in the solve's region and, in a
+    // local step, the last clipped iterate outside it (where the labels did not change,
+    // so every value there is in [0, 1] and agrees with its label).
+    for (int i = 0; i < n; ++i)
+      if (!local || in_region[i]) x[i] = state[i] == kUpper ? 1.0 : 0.0;
+    rep.local_iterations += local;
     if (!free_list.empty()) {
-      // rhs = r_F - A_{F,U} * 1 (the lower-active entries are 0): the upper columns only.
+      // rhs = r_F - A_{F,H} x_H over the held vertices H (the zeros skipped).
       Eigen::MatrixXd rhs(free_list.size(), 1);
-      g.setZero();
-      for (int c = 0; c < n; ++c)
-        if (state[c] == kUpper)
-          for (Eigen::SparseMatrix<double>::InnerIterator e(A, c); e; ++e) g[e.row()] += e.value();
-      for (size_t k = 0; k < free_list.size(); ++k) rhs(k, 0) = r[free_list[k]] - g[free_list[k]];
+      for (int v : free_list) in_solve[v] = 1;
+      for (size_t k = 0; k < free_list.size(); ++k) {
+        const int v = free_list[k];
+        double s = r[v];
+        for (Eigen::SparseMatrix<double>::InnerIterator e(A, v); e; ++e)
+          if (!in_solve[e.row()]) s -= e.value() * x[e.row()];
+        rhs(k, 0) = s;
+      }
+      for (int v : free_list) in_solve[v] = 0;
       detail::LowerCsc sub = detail::ordered_principal_submatrix(P.Aperm, free_pos, scratch);
       if (!factor.factorize(sub)) {
         rep.status = SolveStatus::numerical_failure;
@@ -134,7 +182,8 @@ HandleReport solve_column(const Problem& P, int j, const Eigen::VectorXd& r,
     // Certificate on the iterate clipped to the box: the answer we would return.
     xc = x.cwiseMax(0.0).cwiseMin(1.0);
     gradient_and_rounding(A, xc, r, g, rounding);
-    const double kkt = projected_norm(xc, g, rounding) / scale_at(P.scale, j, xc);
+    const double denom = scale_at(P.scale, j, xc);
+    const double kkt = projected_norm(xc, g, rounding) / denom;
     if (kkt < best_kkt) {
       best_kkt = kkt;
       best = xc;
@@ -155,6 +204,7 @@ HandleReport solve_column(const Problem& P, int j, const Eigen::VectorXd& r,
       double violation;
     };
     std::vector<Change> changes;
+    seeds.clear();
     for (int i = 0; i < n; ++i) {
       switch (state[i]) {
         case kFree:
@@ -162,6 +212,8 @@ HandleReport solve_column(const Problem& P, int j, const Eigen::VectorXd& r,
             changes.push_back({i, kLower, -x[i] * P.diag[i]});
           else if (x[i] > 1.0)
             changes.push_back({i, kUpper, (x[i] - 1.0) * P.diag[i]});
+          else if (std::abs(g[i]) - rounding[i] > opt.tol * denom)
+            seeds.push_back(i);  // off its equation: values held by a local step
           break;
         case kLower:
           if (g[i] < 0.0) changes.push_back({i, kFree, -g[i]});
@@ -171,7 +223,20 @@ HandleReport solve_column(const Problem& P, int j, const Eigen::VectorXd& r,
           break;
       }
     }
-    if (changes.empty()) break;  // PDAS fixed point without the tolerance: rounding
+    // Changes too small to move the residual wait while larger ones exist: thousands of
+    // flips of weights below 1e-10 an iteration on the armadillo, which would only widen
+    // the local regions.
+    if (opt.small_change > 0.0) {
+      const double floor = opt.small_change * opt.tol * denom;
+      auto small = [&](const Change& c) { return c.violation < floor; };
+      if (!std::all_of(changes.begin(), changes.end(), small))
+        changes.erase(std::remove_if(changes.begin(), changes.end(), small), changes.end());
+    }
+    if (changes.empty()) {
+      if (!local) break;  // PDAS fixed point without the tolerance: rounding
+      local = false;      // the held values are off their equations: a global step
+      continue;
+    }
     if (static_cast<int>(changes.size()) > change_limit) {
       std::nth_element(changes.begin(), changes.begin() + change_limit, changes.end(),
                        [](const Change& a, const Change& b) { return a.violation > b.violation; });
@@ -182,6 +247,17 @@ HandleReport solve_column(const Problem& P, int j, const Eigen::VectorXd& r,
     // take only the largest violations, halving the budget each time it happens again.
     if (!seen.insert(detail::hash_labels(state)).second)
       change_limit = std::max(1, std::min(change_limit, static_cast<int>(changes.size())) / 2);
+    // Next step local when the changes and the equations they leave off lie in a region
+    // (with `rings` rings around them) that is a small part of the free set.
+    local = false;
+    if (rings > 0) {
+      std::fill(in_region.begin(), in_region.end(), 0);
+      for (const Change& c : changes) seeds.push_back(c.i);
+      const int m = mark_rings(A, seeds, rings, in_region, front, next);
+      const int n_free = static_cast<int>(std::count(state.begin(), state.end(), kFree));
+      local = m < opt.local_fraction * n_free;
+      if (local) x = xc;
+    }
   }
   x_out = best;
   rep.kkt = best_kkt;
@@ -428,11 +504,12 @@ BoxQpResult solve_box_qp(const Eigen::SparseMatrix<double>& A, const Eigen::Matr
       from_perm(z, X0);
       Eigen::MatrixXd U(n, k);
       from_perm(u, U);
-      for (int j = 0; j < k; ++j)
+      for (int j = 0; j < k; ++j) {
         for (int i = 0; i < n; ++i) {
           if (X0(i, j) <= tail || (X0(i, j) <= 0.0 && U(i, j) < 0.0)) state0[j][i] = kLower;
           if (X0(i, j) >= 1.0 && U(i, j) > 0.0) state0[j][i] = kUpper;
         }
+      }
     } else {
       if (!f.factorize(Aperm)) throw Error("solve_box_qp: the matrix is not positive definite");
       res.factor_nnz = f.factor_nnz();

@@ -162,6 +162,7 @@ bool BbwOptions::is_valid(std::string* why) const {
   if (max_iter < 1) return fail("max_iter must be at least 1");
   if (threads < 0) return fail("threads must be >= 0 (0: all hardware threads)");
   if (admm_iterations < 0) return fail("admm_iterations must be >= 0");
+  if (local_rings < 0) return fail("local_rings must be >= 0");
   if (!(max_memory >= 0.0) || !std::isfinite(max_memory))
     return fail("max_memory must be >= 0 bytes (0: no limit)");
   if (!(time_limit >= 0.0) || !std::isfinite(time_limit))
@@ -324,6 +325,7 @@ BbwResult bbw(const Eigen::MatrixXd& V, const Eigen::MatrixXi& T, const Eigen::V
     qo.threads = opt.threads;
     qo.admm_iterations = opt.admm_iterations;
     qo.admm_rho_scale = opt.admm_rho_scale;
+    qo.local_rings = opt.local_rings;
     const bool tets = T.cols() == 4;
     qo.admm_tol = opt.admm_tol > 0.0 ? opt.admm_tol : tets ? 1e-8 : 1e-6;
     qo.admm_parallel_columns = opt.admm_layout == BbwOptions::AdmmLayout::thread_groups;

@@ -111,6 +111,37 @@ TEST(Bbw, ShapeAwareLegsDoNotShareInfluence) {
   EXPECT_LT(s.res.W(vbest, left_shin), 0.05);
 }
 
+// Exact-phase iterations solved on a region of the free set (the rest held) reach the
+// same certified weights as iterations that all factorise the whole free set. From the
+// unconstrained start (no ADMM) the free boundaries move over many iterations, so both
+// kinds of step are taken.
+TEST(Bbw, LocalStepsReachTheSameCertifiedWeights) {
+  const bbw::Example ex = bbw::make_example("gingerbread");
+  const auto bc = bbw::boundary_conditions(ex.V, ex.T, ex.H);
+  bbw::BbwOptions opt;
+  opt.normalize = Normalize::none;
+  opt.admm_iterations = 0;
+  opt.tol = 1e-10;
+  opt.local_rings = 0;
+  const auto whole = bbw::bbw(ex.V, ex.T, bc.b, bc.bc, opt);
+  opt.local_rings = 2;
+  const auto local = bbw::bbw(ex.V, ex.T, bc.b, bc.bc, opt);
+  ASSERT_TRUE(whole.ok()) << whole.brief_report();
+  ASSERT_TRUE(local.ok()) << local.brief_report();
+  int n_local = 0, n_whole_local = 0, n_global = 0;
+  for (const auto& h : local.handles) {
+    n_local += h.local_iterations;
+    n_global += h.iterations - h.local_iterations;
+  }
+  for (const auto& h : whole.handles) n_whole_local += h.local_iterations;
+  EXPECT_EQ(n_whole_local, 0);
+  EXPECT_GT(n_local, 0);
+  EXPECT_GE(n_global, static_cast<int>(local.handles.size()));  // each handle starts global
+  // The QP's solution is unique; both are certified to 1e-10.
+  EXPECT_LT((local.W - whole.W).cwiseAbs().maxCoeff(), 1e-7);
+  EXPECT_LE(local.kkt, 1e-10);
+}
+
 TEST(Bbw, ScaleInvariance) {
   const bbw::Example ex = bbw::make_example("bar");
   const auto bc = bbw::boundary_conditions(ex.V, ex.T, ex.H);
