@@ -34,7 +34,7 @@ struct BoxQpOptions {
   // `local_fraction` of the free set solves on that region alone, holding every other
   // value (a much smaller factorisation); 0 rings: every iteration solves on the whole
   // free set. A global step follows whenever a local one leaves no label to change.
-  int local_rings = 2;
+  int local_rings = 1;
   double local_fraction = 0.7;
   // Label changes whose violation is below small_change * tol * (KKT denominator) wait
   // while larger ones exist (0: every change is taken at once).

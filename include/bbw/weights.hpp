@@ -46,7 +46,7 @@ struct BbwOptions {
   // Exact phase: an iteration whose label changes lie, with this many rings (of Q's graph)
   // around them, in a small part of the free set solves on that region alone, holding the
   // other values (0: every iteration factorises the whole free set; README, Performance).
-  int local_rings = 2;
+  int local_rings = 1;
   // Bytes the solve may allocate (0: no limit): before factorising, bbw() estimates its
   // peak from the symbolic analysis and throws ResourceLimit with the estimate when it is
   // larger, instead of being killed by the system later.

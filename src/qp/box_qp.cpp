@@ -10,7 +10,6 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
-#include <cstdlib>
 #include <limits>
 #include <memory>
 #include <thread>
@@ -248,9 +247,13 @@ HandleReport solve_column(const Problem& P, int j, const Eigen::VectorXd& r,
     if (!seen.insert(detail::hash_labels(state)).second)
       change_limit = std::max(1, std::min(change_limit, static_cast<int>(changes.size())) / 2);
     // Next step local when the changes and the equations they leave off lie in a region
-    // (with `rings` rings around them) that is a small part of the free set.
+    // (with `rings` rings around them) that is a small part of the free set, and global
+    // when the held values are off their equations at more vertices than there are label
+    // changes: local steps then only move that residual about (seen on the armadillo: 150
+    // local steps of one change each, the residual flat at 2e-6).
+    const bool held_off = seeds.size() > changes.size();
     local = false;
-    if (rings > 0) {
+    if (rings > 0 && !held_off) {
       std::fill(in_region.begin(), in_region.end(), 0);
       for (const Change& c : changes) seeds.push_back(c.i);
       const int m = mark_rings(A, seeds, rings, in_region, front, next);

@@ -124,7 +124,7 @@ TEST(Bbw, LocalStepsReachTheSameCertifiedWeights) {
   opt.tol = 1e-10;
   opt.local_rings = 0;
   const auto whole = bbw::bbw(ex.V, ex.T, bc.b, bc.bc, opt);
-  opt.local_rings = 2;
+  opt.local_rings = 1;
   const auto local = bbw::bbw(ex.V, ex.T, bc.b, bc.bc, opt);
   ASSERT_TRUE(whole.ok()) << whole.brief_report();
   ASSERT_TRUE(local.ok()) << local.brief_report();
