@@ -33,7 +33,8 @@ struct BoxQpOptions {
   // their equations, lie with `local_rings` rings of A's graph around them in less than
   // `local_fraction` of the free set solves on that region alone, holding every other
   // value (a much smaller factorisation); 0 rings: every iteration solves on the whole
-  // free set. A global step follows whenever a local one leaves no label to change.
+  // free set. A global step follows when a local one leaves no label to change, or leaves
+  // more free values off their equations than labels change.
   int local_rings = 1;
   double local_fraction = 0.7;
   // Label changes whose violation is below small_change * tol * (KKT denominator) wait

@@ -114,7 +114,8 @@ int mark_rings(const Eigen::SparseMatrix<double>& A, const std::vector<int>& see
 // when the labels change only in a small region, the free vertices of that region and a
 // few rings around it with every other value held (a local step: a small factorisation;
 // PDAS moves the free boundary about a ring an iteration, so most iterations only touch a
-// band). A global step follows whenever a local one leaves nothing to relabel.
+// band). A global step follows when a local one leaves nothing to relabel, or leaves more
+// held values off their equations than labels change.
 HandleReport solve_column(const Problem& P, int j, const Eigen::VectorXd& r,
                           std::vector<char> state, Eigen::Ref<Eigen::VectorXd> x_out,
                           const BoxQpOptions& opt, detail::CholmodFactor& factor,
