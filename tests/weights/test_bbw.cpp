@@ -116,7 +116,7 @@ TEST(Bbw, ShapeAwareLegsDoNotShareInfluence) {
 // unconstrained start (no ADMM) the free boundaries move over many iterations, so both
 // kinds of step are taken.
 TEST(Bbw, LocalStepsReachTheSameCertifiedWeights) {
-  const bbw::Example ex = bbw::make_example("gingerbread");
+  const bbw::Example ex = bbw::make_example("bar");
   const auto bc = bbw::boundary_conditions(ex.V, ex.T, ex.H);
   bbw::BbwOptions opt;
   opt.normalize = Normalize::none;
