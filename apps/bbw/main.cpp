@@ -45,6 +45,11 @@ void add_solver_options(CLI::App* app, BbwOptions& opt, std::string& normalize,
               {"one", BbwOptions::AdmmLayout::one_loop},
               {"groups", BbwOptions::AdmmLayout::thread_groups}},
           CLI::ignore_case));
+  app->add_option("--admm-rho-scale", opt.admm_rho_scale,
+                  "ADMM penalty: this times the mean diagonal of Q_ff (0: 3e-3, less on tet "
+                  "meshes over 8,000 free vertices)")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
   app->add_option("--local-rings", opt.local_rings,
                   "exact phase: iterations whose changes lie within this many rings of a small "
                   "region solve on it alone (0: every iteration on the whole free set)")

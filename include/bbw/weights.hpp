@@ -42,7 +42,12 @@ struct BbwOptions {
   // How ADMM runs: one loop per thread on a group of handles (each solving with the shared
   // factor), or one loop over all handles (measured in README.md, Performance).
   enum class AdmmLayout { thread_groups, one_loop } admm_layout = AdmmLayout::thread_groups;
-  double admm_rho_scale = 3e-3;  // ADMM penalty rho = scale * mean(diag Q_ff)
+  // ADMM penalty rho = scale * mean(diag Q_ff). 0: automatic, 3e-3 on triangles and on tet
+  // meshes up to 8,000 free vertices, 3e-3 * (8000 / n)^(2/3) on larger tet meshes: ADMM
+  // converges fastest near rho = sqrt(lambda_min lambda_max) of the free block, which in
+  // units of its diagonal (~lambda_max) shrinks like h^2 as the mesh is refined. Calibrated
+  // on the hand (3e-3 best of 3e-4 / 1e-3 / 3e-3), checked on the armadillo (README).
+  double admm_rho_scale = 0.0;
   // Exact phase: an iteration whose label changes lie, with this many rings (of Q's graph)
   // around them, in a small part of the free set solves on that region alone, holding the
   // other values (0: every iteration factorises the whole free set; README, Performance).

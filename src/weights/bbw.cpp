@@ -169,8 +169,8 @@ bool BbwOptions::is_valid(std::string* why) const {
     return fail("time_limit must be >= 0 seconds (0: none)");
   if (!(admm_tol >= 0.0) || !std::isfinite(admm_tol))
     return fail("admm_tol must be a non-negative number");
-  if (!(admm_rho_scale > 0.0) || !std::isfinite(admm_rho_scale))
-    return fail("admm_rho_scale must be a positive number");
+  if (!(admm_rho_scale >= 0.0) || !std::isfinite(admm_rho_scale))
+    return fail("admm_rho_scale must be a non-negative number (0: automatic)");
   return true;
 }
 
@@ -324,9 +324,12 @@ BbwResult bbw(const Eigen::MatrixXd& V, const Eigen::MatrixXi& T, const Eigen::V
     qo.max_iter = opt.max_iter;
     qo.threads = opt.threads;
     qo.admm_iterations = opt.admm_iterations;
-    qo.admm_rho_scale = opt.admm_rho_scale;
-    qo.local_rings = opt.local_rings;
     const bool tets = T.cols() == 4;
+    const double n_free = static_cast<double>(free_ids.size());
+    qo.admm_rho_scale = opt.admm_rho_scale > 0.0  ? opt.admm_rho_scale
+                        : tets && n_free > 8000.0 ? 3e-3 * std::pow(8000.0 / n_free, 2.0 / 3.0)
+                                                  : 3e-3;
+    qo.local_rings = opt.local_rings;
     qo.admm_tol = opt.admm_tol > 0.0 ? opt.admm_tol : tets ? 1e-8 : 1e-6;
     qo.admm_parallel_columns = opt.admm_layout == BbwOptions::AdmmLayout::thread_groups;
     qo.cancel = &cancel;
