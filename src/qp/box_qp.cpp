@@ -10,6 +10,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <limits>
 #include <memory>
 #include <thread>
@@ -323,6 +324,21 @@ int admm_group(const AdmmSetup& s, const std::vector<int>& cols, Eigen::MatrixXd
       F = alpha * (x.col(a) - p.col(a));                  // T(v) - v
       G = V.col(j) + F;                                   // T(v)
       const double fn = F.cwiseAbs().maxCoeff() / alpha;  // = |x - P(v)|_inf
+      if (std::getenv("BBW_TRACE")) {
+        static thread_local std::vector<std::vector<char>> lab;
+        if (lab.size() < 64) lab.resize(64);
+        auto& L = lab[j];
+        if (L.empty()) L.assign(n, 0);
+        int nd = 0, nf = 0;
+        for (Eigen::Index i = 0; i < n; ++i) {
+          const double z = std::clamp(V(i, j), 0.0, 1.0), u = V(i, j) - z;
+          char c = (z <= 1e-10 || (z <= 0.0 && u < 0.0)) ? 1 : (z >= 1.0 && u > 0.0) ? 2 : 0;
+          nd += c != L[i];
+          nf += c == 0;
+          L[i] = c;
+        }
+        std::fprintf(stderr, "col %d it %d fn %.3e diff %d free %d\n", j, it, fn, nd, nf);
+      }
       if (fn <= s.tol) continue;
       still.push_back(q);
       if (fn > 2.0 * best[q]) hist[q] = 0;  // the accelerated step went wrong: restart
@@ -479,7 +495,7 @@ BoxQpResult solve_box_qp(const Eigen::SparseMatrix<double>& A, const Eigen::Matr
           static_cast<int>(std::clamp(std::floor(double(1 << 30) / per_slot), 0.0, 5.0)),
           opt.cancel};
       // At least one group a thread, and none wider than our supernodal solve takes.
-      constexpr int widest = detail::kSolveChunk * detail::kMaxSolveChunks;
+      constexpr int widest = detail::kMaxSolveWidth;
       const int groups = opt.admm_parallel_columns
                              ? std::min(k, std::max(res.threads, (k + widest - 1) / widest))
                              : 1;

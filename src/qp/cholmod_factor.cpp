@@ -220,13 +220,13 @@ struct SolveContext::Impl {
   void solve(cholmod_factor* L, Eigen::Ref<Eigen::MatrixXd> B) {
     if (!L) throw std::logic_error("CholmodFactor::solve before factorize");
     if (B.size() == 0) return;
-    const int chunks = static_cast<int>((B.cols() + kSolveChunk - 1) / kSolveChunk);
+    const int width = solve_width(static_cast<int>(B.cols()));
     // One right-hand side too: CHOLMOD's single-column solve calls BLAS per supernode, and
     // OpenBLAS serialises concurrent calls on a lock (the coupled solve of the hand spent
     // 43 s of 115 s in the kernel on it; 6 s of 78 s with ours).
     if (!cholmod_only && L->is_super && L->is_ll && L->xtype == CHOLMOD_REAL &&
-        chunks <= kMaxSolveChunks && supernodal_solve_available()) {
-      solve_rows(L, B, chunks);
+        width <= kMaxSolveWidth && supernodal_solve_available()) {
+      solve_rows(L, B, width);
       return;
     }
     cholmod_dense b;
@@ -245,12 +245,11 @@ struct SolveContext::Impl {
                   sizeof(double) * B.rows());
   }
 
-  // Several right-hand sides: permuted into rows of `chunks` x 8 values (64-byte aligned,
-  // zero padding), solved by our supernodal kernel, permuted back.
+  // Right-hand sides permuted into rows of `w` values (the array 64-byte aligned, zero
+  // padding), solved by our supernodal kernel, permuted back.
   std::vector<double> rows_work;
-  void solve_rows(const cholmod_factor* L, Eigen::Ref<Eigen::MatrixXd> B, int chunks) {
+  void solve_rows(const cholmod_factor* L, Eigen::Ref<Eigen::MatrixXd> B, int w) {
     const int n = static_cast<int>(L->n), k = static_cast<int>(B.cols());
-    const int w = chunks * kSolveChunk;
     rows_work.resize(static_cast<size_t>(n) * w + 8);
     double* Y = rows_work.data();
     while (reinterpret_cast<std::uintptr_t>(Y) % 64 != 0) ++Y;
@@ -269,7 +268,7 @@ struct SolveContext::Impl {
     F.px = static_cast<const int*>(L->px);
     F.rows = static_cast<const int*>(L->s);
     F.x = static_cast<const double*>(L->x);
-    supernodal_solve(F, Y, chunks);
+    supernodal_solve(F, Y, w);
     for (int i = 0; i < n; ++i) {
       const double* y = Y + static_cast<size_t>(i) * w;
       const int dst = perm ? perm[i] : i;

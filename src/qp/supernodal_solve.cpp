@@ -3,6 +3,7 @@
 #include <immintrin.h>
 
 #include <cstddef>
+#include <stdexcept>
 
 namespace bbw::detail {
 
@@ -10,6 +11,7 @@ namespace {
 
 // Helpers are inlined into the per-instruction-set entry points below.
 #define BBW_SOLVE_INLINE __attribute__((always_inline)) inline
+#define BBW_SOLVE_INLINE_LAMBDA __attribute__((always_inline))
 
 // Rows updated (forward) or columns accumulated (backward) together: the right-hand
 // sides of a row are loaded once for four of them.
@@ -83,11 +85,9 @@ bool supernodal_solve_available() {
   return ok;
 }
 
-void supernodal_solve(const SupernodalFactor& L, double* Y, int chunks) {
-  if (has_avx512())
-    isa_avx512::solve(L, Y, chunks);
-  else
-    isa_avx2::solve(L, Y, chunks);
+void supernodal_solve(const SupernodalFactor& L, double* Y, int width) {
+  const bool done = has_avx512() ? isa_avx512::solve(L, Y, width) : isa_avx2::solve(L, Y, width);
+  if (!done) throw std::invalid_argument("supernodal_solve: unsupported row width");
 }
 
 }  // namespace bbw::detail

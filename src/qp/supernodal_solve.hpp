@@ -21,16 +21,24 @@ struct SupernodalFactor {
   const double* x = nullptr;
 };
 
-// Right-hand sides per chunk, and the most chunks a solve takes.
-constexpr int kSolveChunk = 8;
-constexpr int kMaxSolveChunks = 4;
+// Row widths (right-hand sides, zero-padded) a solve takes: multiples of kSolveStep up to
+// kMaxSolveWidth. Narrower vectors for a partial step did not pay (a 4-wide row costs
+// about as much as an 8-wide one, 12 more than 16: the kernel is bound by its loads and
+// chains, not its lanes).
+constexpr int kSolveStep = 8;
+constexpr int kMaxSolveWidth = 32;
+
+// The row width for k right-hand sides: k rounded up to a multiple of kSolveStep.
+constexpr int solve_width(int k) {
+  return (k + kSolveStep - 1) / kSolveStep * kSolveStep;
+}
 
 // True when this machine has a kernel for supernodal_solve (AVX2 with FMA, or AVX-512).
 bool supernodal_solve_available();
 
-// Solves L L^T Y = Y in place. Y is n rows of chunks * kSolveChunk doubles (row-major,
-// rows 64-byte aligned), 1 <= chunks <= kMaxSolveChunks. Requires
+// Solves L L^T Y = Y in place. Y is n rows of `width` doubles (row-major, Y 64-byte
+// aligned), width a multiple of kSolveStep in [kSolveStep, kMaxSolveWidth]. Requires
 // supernodal_solve_available().
-void supernodal_solve(const SupernodalFactor& L, double* Y, int chunks);
+void supernodal_solve(const SupernodalFactor& L, double* Y, int width);
 
 }  // namespace bbw::detail

@@ -13,6 +13,7 @@
 #include "bbw/qp.hpp"
 #include "qp/cholmod_factor.hpp"
 #include "qp/parallel.hpp"
+#include "qp/supernodal_solve.hpp"
 
 namespace {
 
@@ -189,8 +190,8 @@ TEST(BoxQp, FactorisationLeavesTheCallersOpenMpSettingAlone) {
 }
 
 // Our supernodal kernel agrees with CHOLMOD's own solve (one right-hand side at a time) on
-// a grid bilaplacian, whose factor has supernodes of all sizes, for one right-hand side,
-// every number of chunks and a partial last chunk.
+// a grid bilaplacian, whose factor has supernodes of all sizes, for every number of
+// right-hand sides the kernel takes (each row width, full and padded) and one more.
 TEST(BoxQp, SupernodalKernelMatchesCholmodSolve) {
   const int m = 40, n = m * m;
   std::vector<Eigen::Triplet<double>> t;
@@ -211,7 +212,7 @@ TEST(BoxQp, SupernodalKernelMatchesCholmodSolve) {
   bbw::detail::CholmodFactor f;
   ASSERT_TRUE(f.factorize(bbw::detail::principal_submatrix(A, perm, scratch)));
   bbw::detail::SolveContext reference(/*cholmod_only=*/true);
-  for (int k : {1, 2, 7, 8, 9, 16, 20, 32, 33}) {
+  for (int k = 1; k <= bbw::detail::kMaxSolveWidth + 1; ++k) {
     SCOPED_TRACE(k);
     const Eigen::MatrixXd R = Eigen::MatrixXd::Random(n, k);
     Eigen::MatrixXd X = R;
