@@ -9,10 +9,12 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <condition_variable>
 #include <cstdio>
 #include <cstdlib>
 #include <limits>
 #include <memory>
+#include <mutex>
 #include <thread>
 #include <unordered_set>
 
@@ -274,14 +276,16 @@ HandleReport solve_column(const Problem& P, int j, const Eigen::VectorXd& r,
   return rep;
 }
 
-// ADMM for the box QP on a group of columns of the permuted problem, sharing the factor
-// of A + rho I. Written as its fixed-point map on v = xh + u (z = P(v) the projection on
+// ADMM for the box QP on columns of the permuted problem, sharing the factor of
+// A + rho I. Written as its fixed-point map on v = xh + u (z = P(v) the projection on
 // the box, u = v - P(v) the scaled dual, alpha the over-relaxation):
 //   x = (A + rho I)^-1 (r + rho (2 P(v) - v)),   v <- v + alpha (x - P(v)),
 // accelerated per column by Anderson (type II, memory mem) with a restart when a step
 // makes the residual grow (Zhang, O'Donoghue, Boyd 2020). A column stops once
-// max |x - P(v)| <= tol, so the solves carry only the slow ones. Writes the columns
-// `cols` of V (n by k); returns the iterations run.
+// max |x - P(v)| <= tol or after max_iterations, so the solves carry only the slow ones.
+// ADMM steps a batch takes before the batches are formed again.
+constexpr int kAdmmSteps = 16;
+
 struct AdmmSetup {
   const detail::CholmodFactor& factor;  // of A + rho I, permuted
   Eigen::MatrixXd Rp;                   // right-hand sides, permuted (n by k)
@@ -292,79 +296,157 @@ struct AdmmSetup {
   std::atomic<bool>* cancel;
 };
 
-int admm_group(const AdmmSetup& s, const std::vector<int>& cols, Eigen::MatrixXd& V,
-               detail::SolveContext& context) {
+// One column's ADMM state: the Anderson history dF, dG and its Gram matrix H = dF^T dF
+// (updated one row and column a step), the last F and G, the iterations run. Held per
+// column, not per loop, so any worker can carry any column.
+struct AdmmColumn {
+  Eigen::MatrixXd dF, dG, H;
+  Eigen::VectorXd prevF, prevG;
+  int hist = 0, its = 0;
+  double best = INFINITY;
+};
+
+// A worker's work arrays, grown to the widest batch it has carried.
+struct AdmmWork {
+  Eigen::MatrixXd x, p;
+  Eigen::VectorXd F, G;
+};
+
+// Up to `steps` ADMM iterations on the columns `cols` of V (n by k), all solved together.
+// Columns that converge, reach the cap, or see a cancellation move from `cols` to `done`.
+void admm_steps(const AdmmSetup& s, std::vector<int>& cols, std::vector<int>& done,
+                Eigen::MatrixXd& V, std::vector<AdmmColumn>& state, AdmmWork& w,
+                detail::SolveContext& context, int steps) {
   const double alpha = 1.6;
   const Eigen::Index n = V.rows();
-  const int kg = static_cast<int>(cols.size());
   const int mem = s.mem;
-  // Per column: the Anderson history dF, dG and the Gram matrix H = dF^T dF, updated one
-  // row and column a step (every other entry is unchanged). Work arrays are allocated once.
-  std::vector<Eigen::MatrixXd> dF(kg, Eigen::MatrixXd(n, mem)), dG(kg, Eigen::MatrixXd(n, mem));
-  std::vector<Eigen::MatrixXd> H(kg, Eigen::MatrixXd::Zero(mem, mem));
-  Eigen::MatrixXd prevF(n, kg), prevG(n, kg), x(n, kg), p(n, kg);
-  Eigen::VectorXd F(n), G(n);
-  std::vector<int> hist(kg, 0);
-  std::vector<double> best(kg, INFINITY);
-  std::vector<int> live(kg), still;  // local indices of the columns still iterating
-  for (int q = 0; q < kg; ++q) live[q] = q;
-  int it = 0;
-  for (; it < s.max_iterations && !live.empty(); ++it) {
+  if (w.x.cols() < static_cast<Eigen::Index>(cols.size())) {
+    w.x.resize(n, static_cast<Eigen::Index>(cols.size()));
+    w.p.resize(n, static_cast<Eigen::Index>(cols.size()));
+  }
+  std::vector<int> still;
+  for (int step = 0; step < steps && !cols.empty(); ++step) {
     if (s.cancel && s.cancel->load()) break;
-    const int ka = static_cast<int>(live.size());
+    const int ka = static_cast<int>(cols.size());
     for (int a = 0; a < ka; ++a) {
-      const int j = cols[live[a]];
-      p.col(a) = V.col(j).cwiseMax(0.0).cwiseMin(1.0);
-      x.col(a) = s.Rp.col(j) + s.rho * (2.0 * p.col(a) - V.col(j));
+      const int j = cols[a];
+      w.p.col(a) = V.col(j).cwiseMax(0.0).cwiseMin(1.0);
+      w.x.col(a) = s.Rp.col(j) + s.rho * (2.0 * w.p.col(a) - V.col(j));
     }
-    s.factor.solve(x.leftCols(ka), context);
+    s.factor.solve(w.x.leftCols(ka), context);
     still.clear();
     for (int a = 0; a < ka; ++a) {
-      const int q = live[a], j = cols[q];
-      F = alpha * (x.col(a) - p.col(a));                  // T(v) - v
-      G = V.col(j) + F;                                   // T(v)
-      const double fn = F.cwiseAbs().maxCoeff() / alpha;  // = |x - P(v)|_inf
-      if (std::getenv("BBW_TRACE")) {
-        static thread_local std::vector<std::vector<char>> lab;
-        if (lab.size() < 64) lab.resize(64);
-        auto& L = lab[j];
-        if (L.empty()) L.assign(n, 0);
-        int nd = 0, nf = 0;
-        for (Eigen::Index i = 0; i < n; ++i) {
-          const double z = std::clamp(V(i, j), 0.0, 1.0), u = V(i, j) - z;
-          char c = (z <= 1e-10 || (z <= 0.0 && u < 0.0)) ? 1 : (z >= 1.0 && u > 0.0) ? 2 : 0;
-          nd += c != L[i];
-          nf += c == 0;
-          L[i] = c;
-        }
-        std::fprintf(stderr, "col %d it %d fn %.3e diff %d free %d\n", j, it, fn, nd, nf);
+      const int j = cols[a];
+      AdmmColumn& c = state[j];
+      ++c.its;
+      w.F = alpha * (w.x.col(a) - w.p.col(a));              // T(v) - v
+      w.G = V.col(j) + w.F;                                 // T(v)
+      const double fn = w.F.cwiseAbs().maxCoeff() / alpha;  // = |x - P(v)|_inf
+      if (fn <= s.tol) {
+        done.push_back(j);
+        continue;
       }
-      if (fn <= s.tol) continue;
-      still.push_back(q);
-      if (fn > 2.0 * best[q]) hist[q] = 0;  // the accelerated step went wrong: restart
-      best[q] = std::min(best[q], fn);
-      if (hist[q] == 0 || mem == 0) {
-        V.col(j) = G;
+      if (fn > 2.0 * c.best) c.hist = 0;  // the accelerated step went wrong: restart
+      c.best = std::min(c.best, fn);
+      if (c.hist == 0 || mem == 0) {
+        V.col(j) = w.G;
       } else {
-        const int m = std::min(hist[q], mem);
-        const int slot = (hist[q] - 1) % mem;
-        dF[q].col(slot) = F - prevF.col(q);
-        dG[q].col(slot) = G - prevG.col(q);
-        for (int t = 0; t < m; ++t)
-          H[q](slot, t) = H[q](t, slot) = dF[q].col(slot).dot(dF[q].col(t));
-        Eigen::MatrixXd Hm = H[q].topLeftCorner(m, m);
+        const int m = std::min(c.hist, mem);
+        const int slot = (c.hist - 1) % mem;
+        c.dF.col(slot) = w.F - c.prevF;
+        c.dG.col(slot) = w.G - c.prevG;
+        for (int t = 0; t < m; ++t) c.H(slot, t) = c.H(t, slot) = c.dF.col(slot).dot(c.dF.col(t));
+        Eigen::MatrixXd Hm = c.H.topLeftCorner(m, m);
         Hm.diagonal().array() += 1e-12 * Hm.diagonal().maxCoeff() + 1e-300;
-        const Eigen::VectorXd gamma = Hm.ldlt().solve(dF[q].leftCols(m).transpose() * F);
-        V.col(j) = G - dG[q].leftCols(m) * gamma;
+        const Eigen::VectorXd gamma = Hm.ldlt().solve(c.dF.leftCols(m).transpose() * w.F);
+        V.col(j) = w.G - c.dG.leftCols(m) * gamma;
       }
-      prevF.col(q) = F;
-      prevG.col(q) = G;
-      ++hist[q];
+      c.prevF = w.F;
+      c.prevG = w.G;
+      ++c.hist;
+      if (c.its >= s.max_iterations)
+        done.push_back(j);
+      else
+        still.push_back(j);
     }
-    live.swap(still);
+    cols.swap(still);
   }
-  return it;
+  if (s.cancel && s.cancel->load()) {
+    done.insert(done.end(), cols.begin(), cols.end());
+    cols.clear();
+  }
 }
+
+// Work for the workers of the ADMM-then-exact solve: batches of columns still in ADMM
+// (re-formed after every few steps, so the columns left late are carried by one worker
+// in one solve while the others start the exact phase of those that are done) and columns
+// waiting for their exact phase.
+class AdmmSchedule {
+ public:
+  AdmmSchedule(int k, int threads, bool one_batch) : threads_(threads), one_batch_(one_batch) {
+    for (int j = 0; j < k; ++j) waiting_.push_back(j);
+    live_ = k;
+  }
+  enum class Task { admm, exact, done };
+  // Blocks until there is work for this worker: a batch (in `batch`) or a column (in j).
+  Task next(std::vector<int>& batch, int& j) {
+    std::unique_lock<std::mutex> lock(m_);
+    for (;;) {
+      if (failed_) return Task::done;
+      // One batch while the live columns fit one solve's width, else one a worker not
+      // busy with an exact phase (columns waiting for a busy worker would stall).
+      const int want =
+          one_batch_ || live_ <= detail::kSolveStep ? 1 : std::max(1, threads_ - exact_running_);
+      if (!waiting_.empty() && batches_ < want) {
+        int size = static_cast<int>(waiting_.size());
+        if (!one_batch_) size = std::min({size, (live_ + want - 1) / want, detail::kMaxSolveWidth});
+        batch.assign(waiting_.begin(), waiting_.begin() + size);
+        waiting_.erase(waiting_.begin(), waiting_.begin() + size);
+        ++batches_;
+        return Task::admm;
+      }
+      if (!exact_.empty()) {
+        j = exact_.front();
+        exact_.erase(exact_.begin());
+        ++exact_running_;
+        return Task::exact;
+      }
+      if (live_ == 0) return Task::done;
+      cv_.wait(lock);
+    }
+  }
+  // A batch back: the columns still live, and those done with ADMM.
+  void returned(const std::vector<int>& live, const std::vector<int>& done) {
+    const std::lock_guard<std::mutex> lock(m_);
+    waiting_.insert(waiting_.end(), live.begin(), live.end());
+    exact_.insert(exact_.end(), done.begin(), done.end());
+    live_ -= static_cast<int>(done.size());
+    --batches_;
+    if (live_ == 0) admm_end_ = Clock::now();
+    cv_.notify_all();
+  }
+  void exact_done() {
+    const std::lock_guard<std::mutex> lock(m_);
+    --exact_running_;
+    cv_.notify_all();
+  }
+  void fail() {
+    const std::lock_guard<std::mutex> lock(m_);
+    failed_ = true;
+    cv_.notify_all();
+  }
+  Clock::time_point admm_end() const { return admm_end_; }
+
+ private:
+  std::mutex m_;
+  std::condition_variable cv_;
+  std::vector<int> waiting_, exact_;
+  int live_ = 0, batches_ = 0, exact_running_ = 0;
+  const int threads_;
+  const bool one_batch_;
+  bool failed_ = false;
+  Clock::time_point admm_end_ = Clock::now();
+};
 
 }  // namespace
 
@@ -465,6 +547,12 @@ BoxQpResult solve_box_qp(const Eigen::SparseMatrix<double>& A, const Eigen::Matr
   std::vector<std::vector<char>> state0(k, std::vector<char>(n, kFree));
   // Kept for the exact phase, which takes its free blocks from it.
   const detail::LowerCsc Aperm = detail::principal_submatrix(A, perm, scratch);
+  // The exact phase's factor and scratch for each worker.
+  std::vector<std::unique_ptr<detail::CholmodFactor>> factors(res.threads);
+  std::vector<std::vector<int>> scratches(res.threads, std::vector<int>(n, -1));
+  for (auto& f : factors) f = std::make_unique<detail::CholmodFactor>();
+  const Eigen::VectorXd diag = A.diagonal();
+  const Problem P{A, diag, perm, Aperm, kkt_scale};
   {
     detail::CholmodFactor f;
     auto to_perm = [&](const Eigen::MatrixXd& M) {
@@ -480,9 +568,7 @@ BoxQpResult solve_box_qp(const Eigen::SparseMatrix<double>& A, const Eigen::Matr
       if (rho <= 0.0) rho = opt.admm_rho_scale * A.diagonal().mean();
       if (!f.factorize(Aperm, rho)) throw Error("solve_box_qp: A + rho I is not positive definite");
       res.factor_nnz = f.factor_nnz();
-      // Columns are independent: with admm_parallel_columns each worker runs its own ADMM
-      // loop on a group of them (a CHOLMOD workspace each, the factor shared and only
-      // read); otherwise one loop solves all live columns at once.
+      res.seconds_warm = seconds_since(t0);
       // Memory 5, less when the history (2 mem n k doubles) would pass 1 GiB (thousands of
       // handles): mem 0 is plain ADMM, slower to predict but as exact in the end.
       const double per_slot = 2.0 * n * k * sizeof(double);
@@ -494,65 +580,105 @@ BoxQpResult solve_box_qp(const Eigen::SparseMatrix<double>& A, const Eigen::Matr
           opt.admm_iterations,
           static_cast<int>(std::clamp(std::floor(double(1 << 30) / per_slot), 0.0, 5.0)),
           opt.cancel};
-      // At least one group a thread, and none wider than our supernodal solve takes.
-      constexpr int widest = detail::kMaxSolveWidth;
-      const int groups = opt.admm_parallel_columns
-                             ? std::min(k, std::max(res.threads, (k + widest - 1) / widest))
-                             : 1;
-      std::vector<std::vector<int>> group_cols(groups);
-      for (int j = 0; j < k; ++j) group_cols[static_cast<size_t>(j) * groups / k].push_back(j);
+      std::vector<AdmmColumn> columns(k);
+      std::vector<int> admm_its(k, 0);
+      for (auto& c : columns) {
+        c.dF.resize(n, setup.mem);
+        c.dG.resize(n, setup.mem);
+        c.H = Eigen::MatrixXd::Zero(setup.mem, setup.mem);
+        c.prevF.resize(n);
+        c.prevG.resize(n);
+      }
       Eigen::MatrixXd v = Eigen::MatrixXd::Zero(n, k);
-      std::vector<std::unique_ptr<detail::SolveContext>> contexts(res.threads);
-      for (auto& c : contexts) c = std::make_unique<detail::SolveContext>();
-      std::atomic<int> iterations{0};
-      const int old_blas = res.threads > 1 && groups > 1 ? detail::set_blas_threads(1) : 0;
-      detail::parallel_for(groups, res.threads, [&](int g, int w) {
-        const int its = admm_group(setup, group_cols[g], v, *contexts[w]);
-        for (int seen = iterations.load();
-             its > seen && !iterations.compare_exchange_weak(seen, its);) {
-        }
-      });
-      if (old_blas > 0) detail::set_blas_threads(old_blas);
-      res.admm_iterations = iterations.load();
+      res.X.setZero();
       // Labels from the prediction: at a bound where the dual says so, and lower where the
       // predicted weight is below 1% of the tolerance: so small a weight moves the relative
       // KKT residual by about as much, so the exact phase leaves the far tail (a third of
       // the free vertices on the hand, 1e-30..1e-10) out of its factorisations; the
       // certificate still decides, and releases any that matter.
       const double tail = 0.01 * opt.tol;
-      const Eigen::MatrixXd z = v.cwiseMax(0.0).cwiseMin(1.0), u = v - z;
-      from_perm(z, X0);
-      Eigen::MatrixXd U(n, k);
-      from_perm(u, U);
-      for (int j = 0; j < k; ++j) {
-        for (int i = 0; i < n; ++i) {
-          if (X0(i, j) <= tail || (X0(i, j) <= 0.0 && U(i, j) < 0.0)) state0[j][i] = kLower;
-          if (X0(i, j) >= 1.0 && U(i, j) > 0.0) state0[j][i] = kUpper;
+      auto label = [&](int j) {
+        for (int q = 0; q < n; ++q) {
+          const int i = perm[q];
+          const double z = std::clamp(v(q, j), 0.0, 1.0), u = v(q, j) - z;
+          res.X(i, j) = z;
+          if (z <= tail || (z <= 0.0 && u < 0.0)) state0[j][i] = kLower;
+          if (z >= 1.0 && u > 0.0) state0[j][i] = kUpper;
         }
+      };
+      // ADMM and the exact phase on the same workers: columns leave ADMM at different
+      // iterations (101-218 on the hand), and a solve costs about the same for 1 column as
+      // for 8, so the late ones share one solve while the other workers certify the rest.
+      AdmmSchedule schedule(k, res.threads, !opt.admm_parallel_columns);
+      std::vector<std::unique_ptr<detail::SolveContext>> contexts(res.threads);
+      for (auto& c : contexts) c = std::make_unique<detail::SolveContext>();
+      std::vector<AdmmWork> work(res.threads);
+      const int old_blas = res.threads > 1 ? detail::set_blas_threads(1) : 0;
+      const auto t_phases = Clock::now();
+      std::exception_ptr error;
+      std::mutex error_mutex;
+      auto worker = [&](int w) {
+        std::vector<int> batch, done;
+        for (;;) {
+          int j = -1;
+          const auto task = schedule.next(batch, j);
+          if (task == AdmmSchedule::Task::done) return;
+          try {
+            if (task == AdmmSchedule::Task::admm) {
+              done.clear();
+              admm_steps(setup, batch, done, v, columns, work[w], *contexts[w], kAdmmSteps);
+              for (int d : done) {
+                label(d);
+                admm_its[d] = columns[d].its;
+                columns[d] = AdmmColumn();  // its history is no longer needed
+              }
+              schedule.returned(batch, done);
+            } else {
+              res.columns[j] = solve_column(P, j, R.col(j), state0[j], res.X.col(j), opt,
+                                            *factors[w], scratches[w]);
+              if (opt.columns_done) ++*opt.columns_done;
+              schedule.exact_done();
+            }
+          } catch (...) {
+            {
+              const std::lock_guard<std::mutex> lock(error_mutex);
+              if (!error) error = std::current_exception();
+            }
+            schedule.fail();
+            return;
+          }
+        }
+      };
+      {
+        std::vector<std::thread> pool;
+        for (int t = 1; t < res.threads; ++t) pool.emplace_back(worker, t);
+        worker(0);
+        for (auto& t : pool) t.join();
       }
-    } else {
-      if (!f.factorize(Aperm)) throw Error("solve_box_qp: the matrix is not positive definite");
-      res.factor_nnz = f.factor_nnz();
-      Eigen::MatrixXd B = to_perm(R);
-      f.solve(B);
-      from_perm(B, X0);
-      for (int j = 0; j < k; ++j)
-        for (int i = 0; i < n; ++i) {
-          if (X0(i, j) < 0.0) state0[j][i] = kLower;
-          if (X0(i, j) > 1.0) state0[j][i] = kUpper;
-        }
+      if (old_blas > 0) detail::set_blas_threads(old_blas);
+      if (error) std::rethrow_exception(error);
+      for (int j = 0; j < k; ++j) res.admm_iterations = std::max(res.admm_iterations, admm_its[j]);
+      res.seconds_warm += std::chrono::duration<double>(schedule.admm_end() - t_phases).count();
+      res.seconds_active_set = seconds_since(schedule.admm_end());
+      return res;
     }
+    if (!f.factorize(Aperm)) throw Error("solve_box_qp: the matrix is not positive definite");
+    res.factor_nnz = f.factor_nnz();
+    Eigen::MatrixXd B = to_perm(R);
+    f.solve(B);
+    from_perm(B, X0);
+    for (int j = 0; j < k; ++j)
+      for (int i = 0; i < n; ++i) {
+        if (X0(i, j) < 0.0) state0[j][i] = kLower;
+        if (X0(i, j) > 1.0) state0[j][i] = kUpper;
+      }
   }
   res.seconds_warm = seconds_since(t0);
 
-  // Exact phase, columns in parallel, one BLAS thread each when there are several.
+  // Exact phase from the unconstrained start, columns in parallel, one BLAS thread each
+  // when there are several.
   t0 = Clock::now();
   const int old_blas = res.threads > 1 ? detail::set_blas_threads(1) : 0;
-  std::vector<std::unique_ptr<detail::CholmodFactor>> factors(res.threads);
-  std::vector<std::vector<int>> scratches(res.threads, std::vector<int>(n, -1));
-  for (auto& f : factors) f = std::make_unique<detail::CholmodFactor>();
-  const Eigen::VectorXd diag = A.diagonal();
-  const Problem P{A, diag, perm, Aperm, kkt_scale};
   res.X = X0.cwiseMax(0.0).cwiseMin(1.0);
   detail::parallel_for(k, res.threads, [&](int j, int w) {
     res.columns[j] =

@@ -106,6 +106,36 @@ TEST(BoxQp, ThreadsAndWarmStartsAgree) {
   for (const auto& c : rb.columns) EXPECT_EQ(c.status, bbw::SolveStatus::converged);
 }
 
+// Each column's ADMM and exact phase depend on nothing but the column: however the
+// workers batch the columns (one worker, two with batches re-formed as columns leave ADMM,
+// or one batch of all), the answers and iteration counts are the same, bit for bit.
+TEST(BoxQp, AdmmBatchingDoesNotChangeAnyColumn) {
+  const int n = 90, k = 20;
+  const SpMat A = chain_bilaplacian(n, 1e-3);
+  const Eigen::MatrixXd R = 2.0 * Eigen::MatrixXd::Random(n, k);
+  bbw::BoxQpOptions a;
+  a.tol = 1e-10;
+  a.threads = 1;
+  a.admm_iterations = 300;
+  a.admm_tol = 1e-9;
+  a.admm_rho_scale = 1e-2;
+  const auto ra = bbw::solve_box_qp(A, R, {}, a);
+  bbw::BoxQpOptions b = a;
+  b.threads = 2;
+  bbw::BoxQpOptions c = b;
+  c.admm_parallel_columns = false;
+  for (const auto& o : {b, c}) {
+    const auto r = bbw::solve_box_qp(A, R, {}, o);
+    EXPECT_EQ(r.admm_iterations, ra.admm_iterations);
+    EXPECT_EQ((r.X - ra.X).cwiseAbs().maxCoeff(), 0.0);
+    for (int j = 0; j < k; ++j) {
+      EXPECT_EQ(r.columns[j].iterations, ra.columns[j].iterations);
+      EXPECT_EQ(r.columns[j].status, bbw::SolveStatus::converged);
+    }
+  }
+  EXPECT_GT(ra.admm_iterations, 20);
+}
+
 // ADMM in per-thread groups of columns (each its own loop and solves) predicts what one
 // loop over all columns does: the same certified answers.
 TEST(BoxQp, ParallelAdmmGroupsAgreeWithOneLoop) {
