@@ -106,6 +106,17 @@ TEST(BoxQp, ThreadsAndWarmStartsAgree) {
   for (const auto& c : rb.columns) EXPECT_EQ(c.status, bbw::SolveStatus::converged);
 }
 
+// Options for the ADMM tests: two threads, a penalty that suits the chain operators.
+bbw::BoxQpOptions admm_options(double tol, int admm_iterations, double admm_tol) {
+  bbw::BoxQpOptions o;
+  o.tol = tol;
+  o.threads = 2;
+  o.admm_iterations = admm_iterations;
+  o.admm_tol = admm_tol;
+  o.admm_rho_scale = 1e-2;
+  return o;
+}
+
 // Each column's ADMM and exact phase depend on nothing but the column: however the
 // workers batch the columns (one worker, two with batches re-formed as columns leave ADMM,
 // or one batch of all), the answers and iteration counts are the same, bit for bit.
@@ -113,12 +124,8 @@ TEST(BoxQp, AdmmBatchingDoesNotChangeAnyColumn) {
   const int n = 90, k = 20;
   const SpMat A = chain_bilaplacian(n, 1e-3);
   const Eigen::MatrixXd R = 2.0 * Eigen::MatrixXd::Random(n, k);
-  bbw::BoxQpOptions a;
-  a.tol = 1e-10;
+  bbw::BoxQpOptions a = admm_options(1e-10, 300, 1e-9);
   a.threads = 1;
-  a.admm_iterations = 300;
-  a.admm_tol = 1e-9;
-  a.admm_rho_scale = 1e-2;
   const auto ra = bbw::solve_box_qp(A, R, {}, a);
   bbw::BoxQpOptions b = a;
   b.threads = 2;
@@ -136,21 +143,16 @@ TEST(BoxQp, AdmmBatchingDoesNotChangeAnyColumn) {
   EXPECT_GT(ra.admm_iterations, 20);
 }
 
-// ADMM in per-thread groups of columns (each its own loop and solves) predicts what one
-// loop over all columns does: the same certified answers.
+// ADMM in batches of columns predicts what one batch of all columns does, also where the
+// columns need several batches of at most 32 (70 columns; one batch of all of them goes
+// through CHOLMOD's solve, so equal only to rounding): the same certified answers.
 TEST(BoxQp, ParallelAdmmGroupsAgreeWithOneLoop) {
   const int n = 80;
   const SpMat A = chain_bilaplacian(n, 1e-3);
-  // 7 columns: one group a thread; 70: more groups than threads, none wider than 32.
   for (int k : {7, 70}) {
     SCOPED_TRACE(k);
     const Eigen::MatrixXd R = 2.0 * Eigen::MatrixXd::Random(n, k);
-    bbw::BoxQpOptions a;
-    a.tol = 1e-12;
-    a.threads = 2;
-    a.admm_iterations = 200;
-    a.admm_tol = 1e-10;
-    a.admm_rho_scale = 1e-2;
+    bbw::BoxQpOptions a = admm_options(1e-12, 200, 1e-10);
     a.admm_parallel_columns = false;
     bbw::BoxQpOptions b = a;
     b.admm_parallel_columns = true;
