@@ -37,9 +37,10 @@ void add_solver_options(CLI::App* app, BbwOptions& opt, std::string& normalize,
                   "triangles)")
       ->check(CLI::NonNegativeNumber)
       ->capture_default_str();
-  app->add_option("--admm-layout", opt.admm_layout,
-                  "groups (one ADMM loop per thread on a group of handles) | one (one loop over "
-                  "all handles)")
+  app->add_option(
+         "--admm-layout", opt.admm_layout,
+         "groups (handles in batches, a worker each; the exact phase beside the last ones) "
+         "| one (one batch of all handles)")
       ->transform(CLI::CheckedTransformer(
           std::map<std::string, BbwOptions::AdmmLayout>{
               {"one", BbwOptions::AdmmLayout::one_loop},

@@ -22,10 +22,10 @@ struct BoxQpOptions {
   // factorisation of A + rho I serves them all); 0 disables it.
   int admm_iterations = 0;  // at most this many
   double admm_tol = 1e-6;   // a column stops once max |x - z| is below this
-  // Split the columns into groups (at least one a thread, at most 32 columns each), each
-  // running its own ADMM loop with single-threaded solves, instead of one loop whose
-  // solves carry all columns on one thread (threaded BLAS only past 32 columns, where
-  // CHOLMOD's solve takes over; measured in README.md, Performance).
+  // Step the columns in batches (one a worker while more than 8 are live, at most 32 each,
+  // formed again every 16 steps), the workers without a batch starting the exact phase of
+  // the columns done with ADMM; false: one batch of all columns on one worker, the exact
+  // phase after it (measured in README.md, Performance). The answers are the same.
   bool admm_parallel_columns = true;
   double admm_rho = 0.0;  // 0: automatic, admm_rho_scale * mean(diag A)
   double admm_rho_scale = 1e-3;
@@ -54,9 +54,9 @@ struct BoxQpResult {
   double factor_nnz = 0.0;            // non-zeros of the factor of A
   double memory_estimate = 0.0;       // estimated peak bytes of the solve
   double seconds_analyse = 0.0;       // ordering
-  double seconds_warm = 0.0;          // unconstrained / ADMM warm start
-  double seconds_active_set = 0.0;    // exact phase
-  int admm_iterations = 0;            // ADMM iterations run
+  double seconds_warm = 0.0;  // factorisation and unconstrained solve / ADMM (to its last column)
+  double seconds_active_set = 0.0;  // exact phase (with ADMM: the part after ADMM's end)
+  int admm_iterations = 0;          // ADMM iterations run
   int threads = 1;
 };
 

@@ -39,8 +39,9 @@ struct BbwOptions {
   // that close leaves about one exact iteration a handle), 1e-6 on triangles (ADMM
   // converges more slowly there and exact iterations are cheap).
   double admm_tol = 0.0;
-  // How ADMM runs: one loop per thread on a group of handles (each solving with the shared
-  // factor), or one loop over all handles (measured in README.md, Performance).
+  // How ADMM runs: handles in batches, one a worker while more than 8 are live, the other
+  // workers starting the exact phase of the handles done (each batch solving with the
+  // shared factor), or one batch of all handles (measured in README.md, Performance).
   enum class AdmmLayout { thread_groups, one_loop } admm_layout = AdmmLayout::thread_groups;
   // ADMM penalty rho = scale * mean(diag Q_ff). 0: automatic, 3e-3 on triangles and on tet
   // meshes up to 8,000 free vertices, 3e-3 * (8000 / n)^(2/3) on larger tet meshes: ADMM
@@ -87,7 +88,7 @@ struct BbwTimings {
   double analyse = 0.0;     // symbolic analysis (ordering)
   double solve = 0.0;       // the QP: warm_start + active_set
   double warm_start = 0.0;  // shared factorisation, unconstrained / ADMM warm start
-  double active_set = 0.0;  // exact per-handle active-set phase
+  double active_set = 0.0;  // exact per-handle phase (with ADMM: what is left after it)
   double total = 0.0;
 };
 
