@@ -11,7 +11,6 @@
 #include <cmath>
 #include <condition_variable>
 #include <cstdio>
-#include <cstdlib>
 #include <limits>
 #include <memory>
 #include <mutex>
@@ -283,9 +282,6 @@ HandleReport solve_column(const Problem& P, int j, const Eigen::VectorXd& r,
 // accelerated per column by Anderson (type II, memory mem) with a restart when a step
 // makes the residual grow (Zhang, O'Donoghue, Boyd 2020). A column stops once
 // max |x - P(v)| <= tol or after max_iterations, so the solves carry only the slow ones.
-// ADMM steps a batch takes before the batches are formed again.
-constexpr int kAdmmSteps = 16;
-
 struct AdmmSetup {
   const detail::CholmodFactor& factor;  // of A + rho I, permuted
   Eigen::MatrixXd Rp;                   // right-hand sides, permuted (n by k)
@@ -376,6 +372,9 @@ void admm_steps(const AdmmSetup& s, std::vector<int>& cols, std::vector<int>& do
     cols.clear();
   }
 }
+
+// ADMM steps a batch takes before the batches are formed again.
+constexpr int kAdmmSteps = 16;
 
 // Work for the workers of the ADMM-then-exact solve: batches of columns still in ADMM
 // (re-formed after every few steps, so the columns left late are carried by one worker
@@ -543,7 +542,7 @@ BoxQpResult solve_box_qp(const Eigen::SparseMatrix<double>& A, const Eigen::Matr
   // Warm start on all columns at once with one factorisation (BLAS threads for it).
   t0 = Clock::now();
   std::vector<int> scratch(n, -1);
-  Eigen::MatrixXd X0(n, k);
+  Eigen::MatrixXd X0;  // the unconstrained start (without ADMM)
   std::vector<std::vector<char>> state0(k, std::vector<char>(n, kFree));
   // Kept for the exact phase, which takes its free blocks from it.
   const detail::LowerCsc Aperm = detail::principal_submatrix(A, perm, scratch);
@@ -666,6 +665,7 @@ BoxQpResult solve_box_qp(const Eigen::SparseMatrix<double>& A, const Eigen::Matr
     res.factor_nnz = f.factor_nnz();
     Eigen::MatrixXd B = to_perm(R);
     f.solve(B);
+    X0.resize(n, k);
     from_perm(B, X0);
     for (int j = 0; j < k; ++j)
       for (int i = 0; i < n; ++i) {
