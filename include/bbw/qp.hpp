@@ -23,9 +23,10 @@ struct BoxQpOptions {
   int admm_iterations = 0;  // at most this many
   double admm_tol = 1e-6;   // a column stops once max |x - z| is below this
   // Step the columns in batches (one a worker while more than 8 are live, at most 32 each,
-  // formed again every 16 steps), the workers without a batch starting the exact phase of
-  // the columns done with ADMM; false: one batch of all columns on one worker, the exact
-  // phase after it (measured in README.md, Performance). The answers are the same.
+  // formed again every 16 steps); false: one batch of all columns on one worker. Either
+  // way the workers without a batch run the exact phase of the columns done with ADMM
+  // (measured in README.md, Performance). The answers are the same bit for bit up to 32
+  // columns; past that one batch goes through CHOLMOD's solve, equal only to rounding.
   bool admm_parallel_columns = true;
   double admm_rho = 0.0;  // 0: automatic, admm_rho_scale * mean(diag A)
   double admm_rho_scale = 1e-3;
