@@ -32,6 +32,8 @@ nlohmann::json report_json(const Eigen::MatrixXd& V, const Eigen::MatrixXi& T, c
   j["tol"] = opt.tol;
   j["threads"] = res.threads;
   j["admm_iterations"] = res.admm_iterations;
+  j["admm_rho_scale"] = res.admm_rho_scale;
+  j["admm_tol"] = res.admm_tol;
   j["status"] = to_string(res.status);
   j["max_kkt"] = res.kkt;
   j["partition_error"] = res.partition_error;

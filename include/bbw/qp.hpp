@@ -29,7 +29,8 @@ struct BoxQpOptions {
   // columns; past that one batch goes through CHOLMOD's solve, equal only to rounding.
   bool admm_parallel_columns = true;
   double admm_rho = 0.0;  // 0: automatic, admm_rho_scale * mean(diag A)
-  double admm_rho_scale = 1e-3;
+  // bbw() passes automatic_admm_rho_scale() (3e-3, less on large tet meshes).
+  double admm_rho_scale = 3e-3;
   // Exact phase: an iteration whose label changes, and the free values they leave off
   // their equations, lie with `local_rings` rings of A's graph around them in less than
   // `local_fraction` of the free set solves on that region alone, holding every other
@@ -47,6 +48,8 @@ struct BoxQpOptions {
   double max_memory = 0.0;
   std::atomic<bool>* cancel = nullptr;       // set to stop early (status cancelled)
   std::atomic<int>* columns_done = nullptr;  // incremented as columns finish
+  // True when the options are usable; otherwise false and *why says which is wrong and why.
+  bool is_valid(std::string* why) const;
 };
 
 struct BoxQpResult {
@@ -69,6 +72,8 @@ struct KktScale {
   Eigen::MatrixXd s0;             // #m by #k
 };
 
+// Throws InvalidInput when the options are not valid (BoxQpOptions::is_valid), Error when
+// the sizes disagree or A (A + rho I) is not positive definite.
 [[nodiscard]] BoxQpResult solve_box_qp(const Eigen::SparseMatrix<double>& A,
                                        const Eigen::MatrixXd& R, const KktScale& kkt_scale,
                                        const BoxQpOptions& options);

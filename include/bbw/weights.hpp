@@ -64,6 +64,12 @@ struct BbwOptions {
   bool is_valid(std::string* why) const;
 };
 
+// The settings bbw() takes where BbwOptions::admm_rho_scale or admm_tol is 0, for a domain
+// of simplices with `simplex_vertices` corners (3: triangles, 4: tets) and `free_vertices`
+// unknowns (the rules are those documented at the options).
+double automatic_admm_rho_scale(int simplex_vertices, double free_vertices);
+double automatic_admm_tol(int simplex_vertices);
+
 enum class SolveStatus {
   converged,          // KKT residual <= tol
   max_iterations,     // stopped at max_iter, residual above tol
@@ -101,6 +107,8 @@ struct BbwResult {
   BbwTimings timings;
   int threads = 1;               // threads actually used
   int admm_iterations = 0;       // ADMM iterations actually run
+  double admm_rho_scale = 0.0;   // the ADMM penalty scale used (0: no ADMM)
+  double admm_tol = 0.0;         // the ADMM stopping tolerance used (0: no ADMM)
   double memory_estimate = 0.0;  // estimated peak bytes of the solve (see max_memory)
   bool ok() const { return status == SolveStatus::converged; }
   // One line for a CLI, e.g. "converged: 20 handles, max KKT 3.1e-10, 41 iterations".

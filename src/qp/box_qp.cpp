@@ -496,8 +496,34 @@ std::string format_bytes(double bytes) {
   return buf;
 }
 
+bool BoxQpOptions::is_valid(std::string* why) const {
+  auto fail = [&](const char* w) {
+    if (why) *why = w;
+    return false;
+  };
+  auto finite_at_least = [](double v, double lo) { return std::isfinite(v) && v >= lo; };
+  if (!(std::isfinite(tol) && tol > 0.0)) return fail("tol must be a positive number");
+  if (max_iter < 1) return fail("max_iter must be at least 1");
+  if (threads < 0) return fail("threads must be >= 0 (0: all hardware threads)");
+  if (admm_iterations < 0) return fail("admm_iterations must be >= 0 (0: no ADMM)");
+  if (!finite_at_least(admm_tol, 0.0)) return fail("admm_tol must be a non-negative number");
+  if (!finite_at_least(admm_rho, 0.0))
+    return fail("admm_rho must be a non-negative number (0: admm_rho_scale * mean(diag A))");
+  if (admm_iterations > 0 && admm_rho == 0.0 &&
+      !(std::isfinite(admm_rho_scale) && admm_rho_scale > 0.0))
+    return fail("admm_rho_scale must be a positive number when admm_rho is 0");
+  if (local_rings < 0) return fail("local_rings must be >= 0 (0: no local steps)");
+  if (!(std::isfinite(local_fraction) && local_fraction > 0.0 && local_fraction <= 1.0))
+    return fail("local_fraction must be in (0, 1]");
+  if (!finite_at_least(small_change, 0.0))
+    return fail("small_change must be a non-negative number");
+  if (!finite_at_least(max_memory, 0.0)) return fail("max_memory must be >= 0 bytes (0: no limit)");
+  return true;
+}
+
 BoxQpResult solve_box_qp(const Eigen::SparseMatrix<double>& A, const Eigen::MatrixXd& R,
                          const KktScale& kkt_scale, const BoxQpOptions& opt) {
+  if (std::string why; !opt.is_valid(&why)) throw InvalidInput("solve_box_qp: " + why);
   const int n = static_cast<int>(A.rows());
   const int k = static_cast<int>(R.cols());
   if (A.cols() != n || R.rows() != n ||
@@ -518,9 +544,10 @@ BoxQpResult solve_box_qp(const Eigen::SparseMatrix<double>& A, const Eigen::Matr
 
   // Peak memory, before anything large is allocated: the warm start holds the shared
   // factor, the permuted matrix and its n x k work arrays (ADMM: nine of them plus the
-  // Anderson history); the exact phase holds one reduced factor and work vectors per
-  // thread, and the permuted matrix its blocks come from. Both hold X, X0 and the active-set
-  // labels.
+  // Anderson history); the exact phase holds, per thread, one reduced factor, its block of
+  // the permuted matrix three times (ours and CHOLMOD's two transposes) and the column's
+  // work arrays (8 of doubles, 6 of ints, 3 of labels), and once the permuted matrix its
+  // blocks come from. Both hold X, X0 and the active-set labels.
   {
     const double nk = double(n) * k, F = detail::factor_bytes_for(lnz);
     const double both = 2.0 * nk * sizeof(double) + nk;
@@ -529,8 +556,10 @@ BoxQpResult solve_box_qp(const Eigen::SparseMatrix<double>& A, const Eigen::Matr
     const double warm =
         F + 1.5 * A.nonZeros() * (sizeof(double) + sizeof(int)) +
         (opt.admm_iterations > 0 ? (9.0 + 2.0 * admm_mem) * nk : 1.0 * nk) * sizeof(double);
-    const double exact = res.threads * (F + n * (sizeof(int) + 8.0 * sizeof(double))) +
-                         0.6 * A.nonZeros() * (sizeof(double) + sizeof(int));  // A(perm, perm)
+    const double lower = 0.6 * A.nonZeros() * (sizeof(double) + sizeof(int));  // A(perm, perm)
+    const double exact =
+        res.threads * (F + 3.0 * lower + n * (6.0 * sizeof(int) + 3.0 + 8.0 * sizeof(double))) +
+        lower;
     res.memory_estimate = both + std::max(warm, exact);
     res.factor_nnz = lnz;
     check_memory(res.memory_estimate, opt.max_memory,

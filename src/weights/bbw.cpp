@@ -153,6 +153,19 @@ const char* to_string(SolveStatus s) {
   return "?";
 }
 
+double automatic_admm_rho_scale(int simplex_vertices, double free_vertices) {
+  // In units of the diagonal the best penalty shrinks like h^2 ~ n^(-2/3) on tet meshes;
+  // below 8,000 free vertices (and on triangles) the hand's calibration holds.
+  constexpr double base = 3e-3, calibrated = 8000.0;
+  if (simplex_vertices == 4 && free_vertices > calibrated)
+    return base * std::pow(calibrated / free_vertices, 2.0 / 3.0);
+  return base;
+}
+
+double automatic_admm_tol(int simplex_vertices) {
+  return simplex_vertices == 4 ? 1e-8 : 1e-6;
+}
+
 bool BbwOptions::is_valid(std::string* why) const {
   auto fail = [&](const std::string& w) {
     if (why) *why = w;
@@ -324,13 +337,13 @@ BbwResult bbw(const Eigen::MatrixXd& V, const Eigen::MatrixXi& T, const Eigen::V
     qo.max_iter = opt.max_iter;
     qo.threads = opt.threads;
     qo.admm_iterations = opt.admm_iterations;
-    const bool tets = T.cols() == 4;
-    const double n_free = static_cast<double>(free_ids.size());
-    qo.admm_rho_scale = opt.admm_rho_scale > 0.0  ? opt.admm_rho_scale
-                        : tets && n_free > 8000.0 ? 3e-3 * std::pow(8000.0 / n_free, 2.0 / 3.0)
-                                                  : 3e-3;
+    const int corners = static_cast<int>(T.cols());
+    qo.admm_rho_scale =
+        opt.admm_rho_scale > 0.0
+            ? opt.admm_rho_scale
+            : automatic_admm_rho_scale(corners, static_cast<double>(free_ids.size()));
     qo.local_rings = opt.local_rings;
-    qo.admm_tol = opt.admm_tol > 0.0 ? opt.admm_tol : tets ? 1e-8 : 1e-6;
+    qo.admm_tol = opt.admm_tol > 0.0 ? opt.admm_tol : automatic_admm_tol(corners);
     qo.admm_parallel_columns = opt.admm_layout == BbwOptions::AdmmLayout::thread_groups;
     qo.cancel = &cancel;
     qo.columns_done = &done;
@@ -346,6 +359,10 @@ BbwResult bbw(const Eigen::MatrixXd& V, const Eigen::MatrixXi& T, const Eigen::V
     res.timings.analyse = qr.seconds_analyse;
     res.timings.warm_start = qr.seconds_warm;
     res.admm_iterations = qr.admm_iterations;
+    if (qo.admm_iterations > 0) {
+      res.admm_rho_scale = qo.admm_rho_scale;
+      res.admm_tol = qo.admm_tol;
+    }
     res.memory_estimate = qr.memory_estimate;
     res.timings.active_set = qr.seconds_active_set;
     // Certify on the assembled weights with the definition's formula (independent of the

@@ -7,9 +7,11 @@
 #include <Eigen/SparseCholesky>
 #include <algorithm>
 #include <chrono>
+#include <limits>
 #include <random>
 #include <thread>
 
+#include "bbw/error.hpp"
 #include "bbw/qp.hpp"
 #include "qp/cholmod_factor.hpp"
 #include "qp/parallel.hpp"
@@ -51,6 +53,65 @@ Eigen::VectorXd projected_gauss_seidel(const SpMat& A, const Eigen::VectorXd& r)
     if (change < 1e-15) break;
   }
   return x;
+}
+
+// Every unusable option is refused by name, before any work.
+TEST(BoxQp, InvalidOptionsAreRejected) {
+  const SpMat A = chain_bilaplacian(10, 1e-2);
+  const Eigen::MatrixXd R = Eigen::MatrixXd::Ones(10, 1);
+  std::string why;
+  EXPECT_TRUE(bbw::BoxQpOptions().is_valid(&why)) << why;
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  const double inf = std::numeric_limits<double>::infinity();
+  struct Bad {
+    const char* name;
+    void (*set)(bbw::BoxQpOptions&, double);
+    std::vector<double> values;
+  };
+  const std::vector<Bad> cases = {
+      {"tol", [](bbw::BoxQpOptions& o, double v) { o.tol = v; }, {0.0, -1e-8, nan, inf}},
+      {"max_iter", [](bbw::BoxQpOptions& o, double v) { o.max_iter = int(v); }, {0.0, -1.0}},
+      {"threads", [](bbw::BoxQpOptions& o, double v) { o.threads = int(v); }, {-1.0}},
+      {"admm_iterations",
+       [](bbw::BoxQpOptions& o, double v) { o.admm_iterations = int(v); },
+       {-1.0}},
+      {"admm_tol", [](bbw::BoxQpOptions& o, double v) { o.admm_tol = v; }, {-1.0, nan}},
+      {"admm_rho", [](bbw::BoxQpOptions& o, double v) { o.admm_rho = v; }, {-1.0, nan, inf}},
+      {"admm_rho_scale",
+       [](bbw::BoxQpOptions& o, double v) {
+         o.admm_iterations = 10;
+         o.admm_rho_scale = v;
+       },
+       {0.0, -1.0, nan}},
+      {"local_rings", [](bbw::BoxQpOptions& o, double v) { o.local_rings = int(v); }, {-1.0}},
+      {"local_fraction",
+       [](bbw::BoxQpOptions& o, double v) { o.local_fraction = v; },
+       {0.0, -0.5, 1.5, nan}},
+      {"small_change", [](bbw::BoxQpOptions& o, double v) { o.small_change = v; }, {-0.1, nan}},
+      {"max_memory", [](bbw::BoxQpOptions& o, double v) { o.max_memory = v; }, {-1.0, inf}},
+  };
+  for (const Bad& c : cases)
+    for (double v : c.values) {
+      SCOPED_TRACE(std::string(c.name) + " = " + std::to_string(v));
+      bbw::BoxQpOptions o;
+      c.set(o, v);
+      why.clear();
+      EXPECT_FALSE(o.is_valid(&why));
+      EXPECT_EQ(why.rfind(c.name, 0), 0u) << why;  // the message starts with the name
+      try {
+        (void)bbw::solve_box_qp(A, R, {}, o);
+        ADD_FAILURE() << "no exception";
+      } catch (const bbw::InvalidInput& e) {
+        EXPECT_NE(std::string(e.what()).find(c.name), std::string::npos) << e.what();
+      }
+    }
+  // A scale of 0 is fine where it is not used: without ADMM, or with rho given.
+  bbw::BoxQpOptions o;
+  o.admm_rho_scale = 0.0;
+  EXPECT_TRUE(o.is_valid(&why)) << why;
+  o.admm_iterations = 10;
+  o.admm_rho = 1.0;
+  EXPECT_TRUE(o.is_valid(&why)) << why;
 }
 
 TEST(BoxQp, MatchesProjectedGaussSeidelOnChain) {

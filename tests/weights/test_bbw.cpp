@@ -142,6 +142,42 @@ TEST(Bbw, LocalStepsReachTheSameCertifiedWeights) {
   EXPECT_LE(local.kkt, 1e-10);
 }
 
+// The automatic ADMM settings: the hand's calibration up to 8,000 free tet vertices and on
+// triangles, the penalty shrinking like n^(-2/3) beyond, and bbw() using and reporting them.
+TEST(Bbw, AutomaticAdmmSettings) {
+  EXPECT_EQ(bbw::automatic_admm_rho_scale(3, 1e6), 3e-3);
+  EXPECT_EQ(bbw::automatic_admm_rho_scale(4, 100.0), 3e-3);
+  EXPECT_EQ(bbw::automatic_admm_rho_scale(4, 8000.0), 3e-3);
+  EXPECT_NEAR(bbw::automatic_admm_rho_scale(4, 64000.0), 3e-3 / 4.0, 1e-15);
+  EXPECT_LT(bbw::automatic_admm_rho_scale(4, 8001.0), 3e-3);
+  EXPECT_GT(bbw::automatic_admm_rho_scale(4, 8001.0), 0.999 * 3e-3);
+  EXPECT_EQ(bbw::automatic_admm_tol(3), 1e-6);
+  EXPECT_EQ(bbw::automatic_admm_tol(4), 1e-8);
+  for (const char* name : {"bar", "bar3d"}) {
+    SCOPED_TRACE(name);
+    const bbw::Example ex = bbw::make_example(name);
+    const auto bc = bbw::boundary_conditions(ex.V, ex.T, ex.H);
+    bbw::BbwOptions opt;
+    opt.normalize = Normalize::none;
+    const auto automatic = bbw::bbw(ex.V, ex.T, bc.b, bc.bc, opt);
+    ASSERT_TRUE(automatic.ok()) << automatic.brief_report();
+    const int corners = static_cast<int>(ex.T.cols());
+    const double n_free = static_cast<double>(ex.V.rows() - bc.b.size());
+    EXPECT_EQ(automatic.admm_rho_scale, bbw::automatic_admm_rho_scale(corners, n_free));
+    EXPECT_EQ(automatic.admm_tol, bbw::automatic_admm_tol(corners));
+    opt.admm_rho_scale = 1e-2;
+    opt.admm_tol = 1e-7;
+    const auto given = bbw::bbw(ex.V, ex.T, bc.b, bc.bc, opt);
+    ASSERT_TRUE(given.ok()) << given.brief_report();
+    EXPECT_EQ(given.admm_rho_scale, 1e-2);
+    EXPECT_EQ(given.admm_tol, 1e-7);
+    opt.admm_iterations = 0;
+    const auto none = bbw::bbw(ex.V, ex.T, bc.b, bc.bc, opt);
+    EXPECT_EQ(none.admm_rho_scale, 0.0);
+    EXPECT_EQ(none.admm_tol, 0.0);
+  }
+}
+
 TEST(Bbw, ScaleInvariance) {
   const bbw::Example ex = bbw::make_example("bar");
   const auto bc = bbw::boundary_conditions(ex.V, ex.T, ex.H);
