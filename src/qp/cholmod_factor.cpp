@@ -10,6 +10,7 @@
 #include <algorithm>
 #include <cstring>
 #include <stdexcept>
+#include <string>
 
 namespace bbw::detail {
 
@@ -205,8 +206,8 @@ bool CholmodFactor::factorize(const LowerCsc& A, double shift) {
 struct SolveContext::Impl {
   cholmod_common common;
   cholmod_dense *X_work = nullptr, *Y_work = nullptr, *E_work = nullptr;
-  bool cholmod_only;
-  explicit Impl(bool cholmod_only_) : cholmod_only(cholmod_only_) {
+  const SolveContext::Kernel kernel;
+  explicit Impl(SolveContext::Kernel kernel_) : kernel(kernel_) {
     cholmod_start(&common);
     common.print = 0;
     common.error_handler = nullptr;
@@ -224,9 +225,19 @@ struct SolveContext::Impl {
     // One right-hand side too: CHOLMOD's single-column solve calls BLAS per supernode, and
     // OpenBLAS serialises concurrent calls on a lock (the coupled solve of the hand spent
     // 43 s of 115 s in the kernel on it; 6 s of 78 s with ours).
-    if (!cholmod_only && L->is_super && L->is_ll && L->xtype == CHOLMOD_REAL &&
-        width <= kMaxSolveWidth && supernodal_solve_available()) {
-      solve_rows(L, B, width);
+    using Kernel = SolveContext::Kernel;
+    const bool ours_fit =
+        L->is_super && L->is_ll && L->xtype == CHOLMOD_REAL && width <= kMaxSolveWidth;
+    if (kernel == Kernel::avx2 || kernel == Kernel::avx512) {
+      if (!ours_fit)
+        throw std::invalid_argument("CholmodFactor::solve: our kernel takes a supernodal LL' " +
+                                    std::string("factor and at most ") +
+                                    std::to_string(kMaxSolveWidth) + " right-hand sides");
+      solve_rows(L, B, width, kernel == Kernel::avx2 ? SolveIsa::avx2 : SolveIsa::avx512);
+      return;
+    }
+    if (kernel == Kernel::automatic && ours_fit && supernodal_solve_available()) {
+      solve_rows(L, B, width, SolveIsa::best);
       return;
     }
     cholmod_dense b;
@@ -248,7 +259,7 @@ struct SolveContext::Impl {
   // Right-hand sides permuted into rows of `w` values (the array 64-byte aligned, zero
   // padding), solved by our supernodal kernel, permuted back.
   std::vector<double> rows_work;
-  void solve_rows(const cholmod_factor* L, Eigen::Ref<Eigen::MatrixXd> B, int w) {
+  void solve_rows(const cholmod_factor* L, Eigen::Ref<Eigen::MatrixXd> B, int w, SolveIsa isa) {
     const int n = static_cast<int>(L->n), k = static_cast<int>(B.cols());
     rows_work.resize(static_cast<size_t>(n) * w + 8);
     double* Y = rows_work.data();
@@ -268,7 +279,7 @@ struct SolveContext::Impl {
     F.px = static_cast<const int*>(L->px);
     F.rows = static_cast<const int*>(L->s);
     F.x = static_cast<const double*>(L->x);
-    supernodal_solve(F, Y, w);
+    supernodal_solve(F, Y, w, isa);
     for (int i = 0; i < n; ++i) {
       const double* y = Y + static_cast<size_t>(i) * w;
       const int dst = perm ? perm[i] : i;
@@ -277,7 +288,7 @@ struct SolveContext::Impl {
   }
 };
 
-SolveContext::SolveContext(bool cholmod_only) : impl_(std::make_unique<Impl>(cholmod_only)) {}
+SolveContext::SolveContext(Kernel kernel) : impl_(std::make_unique<Impl>(kernel)) {}
 SolveContext::~SolveContext() = default;
 
 void CholmodFactor::solve(Eigen::Ref<Eigen::MatrixXd> B, SolveContext& context) const {

@@ -47,9 +47,12 @@ inline double factor_bytes_for(double nnz) {
 // factor at the same time (CholmodFactor::solve(B, context) only reads the factor).
 class SolveContext {
  public:
-  // cholmod_only: every solve through CHOLMOD's own (the reference our kernel is tested
-  // against); otherwise ours takes 1..32 right-hand sides on a supernodal LL' factor.
-  explicit SolveContext(bool cholmod_only = false);
+  // Which solve: automatic, our kernel (1..32 right-hand sides on a supernodal LL' factor,
+  // the machine's best instruction set) or else CHOLMOD's; cholmod, always CHOLMOD's (the
+  // reference our kernel is tested against); avx2 / avx512, our kernel in that instruction
+  // set (throws std::invalid_argument where the machine or the factor cannot run it).
+  enum class Kernel { automatic, cholmod, avx2, avx512 };
+  explicit SolveContext(Kernel kernel = Kernel::automatic);
   ~SolveContext();
   SolveContext(const SolveContext&) = delete;
   SolveContext& operator=(const SolveContext&) = delete;

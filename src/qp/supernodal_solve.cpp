@@ -4,6 +4,7 @@
 
 #include <cstddef>
 #include <stdexcept>
+#include <string>
 
 namespace bbw::detail {
 
@@ -72,21 +73,40 @@ BBW_VECTOR_OPS(__m512d, _mm512, 8)
 }  // namespace isa_avx512
 BBW_TARGET_POP
 
+bool has_avx2() {
+  static const bool ok = __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
+  return ok;
+}
+
 bool has_avx512() {
-  static const bool ok = __builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx2") &&
-                         __builtin_cpu_supports("fma");
+  static const bool ok = has_avx2() && __builtin_cpu_supports("avx512f");
   return ok;
 }
 
 }  // namespace
 
-bool supernodal_solve_available() {
-  static const bool ok = __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
-  return ok;
+const char* to_string(SolveIsa isa) {
+  switch (isa) {
+    case SolveIsa::best:
+      return "best";
+    case SolveIsa::avx2:
+      return "avx2";
+    case SolveIsa::avx512:
+      return "avx512";
+  }
+  return "?";
 }
 
-void supernodal_solve(const SupernodalFactor& L, double* Y, int width) {
-  const bool done = has_avx512() ? isa_avx512::solve(L, Y, width) : isa_avx2::solve(L, Y, width);
+bool supernodal_solve_available(SolveIsa isa) {
+  return isa == SolveIsa::avx512 ? has_avx512() : has_avx2();
+}
+
+void supernodal_solve(const SupernodalFactor& L, double* Y, int width, SolveIsa isa) {
+  if (!supernodal_solve_available(isa))
+    throw std::invalid_argument(std::string("supernodal_solve: this machine has no ") +
+                                to_string(isa) + " kernel");
+  const bool wide = isa == SolveIsa::avx512 || (isa == SolveIsa::best && has_avx512());
+  const bool done = wide ? isa_avx512::solve(L, Y, width) : isa_avx2::solve(L, Y, width);
   if (!done) throw std::invalid_argument("supernodal_solve: unsupported row width");
 }
 

@@ -33,12 +33,18 @@ constexpr int solve_width(int k) {
   return (k + kSolveStep - 1) / kSolveStep * kSolveStep;
 }
 
-// True when this machine has a kernel for supernodal_solve (AVX2 with FMA, or AVX-512).
-bool supernodal_solve_available();
+// The instruction set of the kernel: the best this machine has, or one named (tests and
+// benchmarks run each variant the machine can).
+enum class SolveIsa { best, avx2, avx512 };
+const char* to_string(SolveIsa isa);
+
+// True when this machine can run that kernel (best: AVX2 with FMA, or AVX-512).
+bool supernodal_solve_available(SolveIsa isa = SolveIsa::best);
 
 // Solves L L^T Y = Y in place. Y is n rows of `width` doubles (row-major, Y 64-byte
 // aligned), width a multiple of kSolveStep in [kSolveStep, kMaxSolveWidth]. Requires
-// supernodal_solve_available().
-void supernodal_solve(const SupernodalFactor& L, double* Y, int width);
+// supernodal_solve_available(isa).
+void supernodal_solve(const SupernodalFactor& L, double* Y, int width,
+                      SolveIsa isa = SolveIsa::best);
 
 }  // namespace bbw::detail

@@ -284,7 +284,9 @@ TEST(BoxQp, FactorisationLeavesTheCallersOpenMpSettingAlone) {
 
 // Our supernodal kernel agrees with CHOLMOD's own solve (one right-hand side at a time) on
 // a grid bilaplacian, whose factor has supernodes of all sizes, for every number of
-// right-hand sides the kernel takes (each row width, full and padded) and one more.
+// right-hand sides the kernel takes (each row width, full and padded) and one more, in
+// the machine's best instruction set and in each one it has (an AVX-512 machine runs the
+// AVX2 variant too).
 TEST(BoxQp, SupernodalKernelMatchesCholmodSolve) {
   const int m = 40, n = m * m;
   std::vector<Eigen::Triplet<double>> t;
@@ -304,17 +306,33 @@ TEST(BoxQp, SupernodalKernelMatchesCholmodSolve) {
   std::vector<int> scratch(n, -1);
   bbw::detail::CholmodFactor f;
   ASSERT_TRUE(f.factorize(bbw::detail::principal_submatrix(A, perm, scratch)));
-  bbw::detail::SolveContext reference(/*cholmod_only=*/true);
-  for (int k = 1; k <= bbw::detail::kMaxSolveWidth + 1; ++k) {
-    SCOPED_TRACE(k);
-    const Eigen::MatrixXd R = Eigen::MatrixXd::Random(n, k);
-    Eigen::MatrixXd X = R;
-    f.solve(X);
-    for (int c = 0; c < k; ++c) {
-      Eigen::MatrixXd x = R.col(c);  // one column through CHOLMOD's solve
-      f.solve(x, reference);
-      EXPECT_LE((X.col(c) - x.col(0)).cwiseAbs().maxCoeff(), 1e-10 * x.cwiseAbs().maxCoeff());
+  using Kernel = bbw::detail::SolveContext::Kernel;
+  using bbw::detail::SolveIsa;
+  bbw::detail::SolveContext reference(Kernel::cholmod);
+  std::vector<std::pair<const char*, Kernel>> kernels = {{"automatic", Kernel::automatic}};
+  if (bbw::detail::supernodal_solve_available(SolveIsa::avx2))
+    kernels.emplace_back("avx2", Kernel::avx2);
+  if (bbw::detail::supernodal_solve_available(SolveIsa::avx512))
+    kernels.emplace_back("avx512", Kernel::avx512);
+  for (const auto& [name, kernel] : kernels) {
+    bbw::detail::SolveContext context(kernel);
+    for (int k = 1; k <= bbw::detail::kMaxSolveWidth + (kernel == Kernel::automatic); ++k) {
+      SCOPED_TRACE(std::string(name) + ", " + std::to_string(k) + " right-hand sides");
+      const Eigen::MatrixXd R = Eigen::MatrixXd::Random(n, k);
+      Eigen::MatrixXd X = R;
+      f.solve(X, context);
+      for (int c = 0; c < k; ++c) {
+        Eigen::MatrixXd x = R.col(c);  // one column through CHOLMOD's solve
+        f.solve(x, reference);
+        EXPECT_LE((X.col(c) - x.col(0)).cwiseAbs().maxCoeff(), 1e-10 * x.cwiseAbs().maxCoeff());
+      }
     }
+  }
+  // A named kernel does not fall back: past its width it refuses.
+  if (kernels.size() > 1) {
+    bbw::detail::SolveContext named(kernels[1].second);
+    Eigen::MatrixXd X = Eigen::MatrixXd::Random(n, bbw::detail::kMaxSolveWidth + 1);
+    EXPECT_THROW(f.solve(X, named), std::invalid_argument);
   }
 }
 
