@@ -83,6 +83,18 @@ add_executable(bbw ${BBW_CLI_SOURCES})
 target_link_libraries(bbw PRIVATE bbw_core ${BBW_MESHING_TARGETS} CLI11::CLI11 nlohmann_json::nlohmann_json)
 target_compile_options(bbw PRIVATE ${BBW_WARNINGS})
 
+# Benchmarks of the solver's kernels (Google Benchmark; bench/bench_solve.cpp says what each
+# measures). `bbw bench weights` times the whole solve.
+find_package(benchmark QUIET)
+if(benchmark_FOUND)
+  add_executable(bbw_bench bench/bench_solve.cpp)
+  target_include_directories(bbw_bench PRIVATE src)
+  target_link_libraries(bbw_bench PRIVATE bbw_core benchmark::benchmark)
+  target_compile_options(bbw_bench PRIVATE ${BBW_WARNINGS})
+  target_compile_definitions(bbw_bench PRIVATE
+    BBW_SHARED_DATA="${CMAKE_CURRENT_SOURCE_DIR}/../shared/data")
+endif()
+
 if(BBW_BUILD_TESTS)
   enable_testing()
   find_package(GTest REQUIRED)
@@ -99,6 +111,11 @@ if(BBW_BUILD_TESTS)
   # Heavy cases (real meshes, the armadillo) are tests named Heavy*; the sanitizer
   # build skips them (see scripts/test.sh).
   gtest_discover_tests(bbw_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 1800)
+  # The benchmark runs (briefly, on a bundled example) and its solves check out; its
+  # timings are not tested.
+  if(TARGET bbw_bench)
+    add_test(NAME BenchSolveChecksOut COMMAND bbw_bench --example bar --benchmark_min_time=0.001)
+  endif()
 endif()
 
 option(BBW_FUZZ "Build the libFuzzer targets (needs clang)" OFF)
