@@ -16,7 +16,7 @@ namespace {
 
 // Rows updated (forward) or columns accumulated (backward) together: the right-hand
 // sides of a row are loaded once for four of them.
-constexpr int kBlock = 4;
+constexpr int kMaxBlock = 4;
 
 // The kernel is compiled once per instruction set: the same body
 // (supernodal_solve_body.inc) in a namespace whose every function carries that target
@@ -31,9 +31,10 @@ constexpr int kBlock = 4;
 #define BBW_TARGET_PUSH(t) BBW_PRAGMA(GCC push_options) BBW_PRAGMA(GCC target(t))
 #define BBW_TARGET_POP BBW_PRAGMA(GCC pop_options)
 #endif
-#define BBW_VECTOR_OPS(VT, P, LANES)            \
+#define BBW_VECTOR_OPS(VT, P, LANES, REGISTERS) \
   using V = VT;                                 \
   constexpr int kLanes = LANES;                 \
+  constexpr int kRegisters = REGISTERS;         \
   BBW_SOLVE_INLINE V zero() {                   \
     return P##_setzero_pd();                    \
   }                                             \
@@ -61,14 +62,14 @@ constexpr int kBlock = 4;
 
 BBW_TARGET_PUSH("avx2,fma")
 namespace isa_avx2 {
-BBW_VECTOR_OPS(__m256d, _mm256, 4)
+BBW_VECTOR_OPS(__m256d, _mm256, 4, 16)
 #include "qp/supernodal_solve_body.inc"
 }  // namespace isa_avx2
 BBW_TARGET_POP
 
 BBW_TARGET_PUSH("avx512f,avx2,fma")
 namespace isa_avx512 {
-BBW_VECTOR_OPS(__m512d, _mm512, 8)
+BBW_VECTOR_OPS(__m512d, _mm512, 8, 32)
 #include "qp/supernodal_solve_body.inc"
 }  // namespace isa_avx512
 BBW_TARGET_POP

@@ -1,10 +1,24 @@
 // The supernodal solve, written once in the vector operations V, kLanes, zero, set1, load,
 // store, fmadd, fnmadd, mul and sub of the namespace that includes it (see
 // supernodal_solve.cpp, which includes it once per instruction set).
+
+// Right-hand sides a pass of the kernel carries (a chunk of each row of S): the widest
+// multiple of kLanes dividing S whose kMaxBlock rows of accumulators, one loaded row and
+// the broadcast factor value fit the vector registers. AVX-512's 32 take a whole row of up
+// to 32; AVX2's 16 take 8 of 16 or 32 and 12 of 24 (whole rows of 16 spilled: 2.3x the
+// AVX-512 time on the hand, bench/bench_solve.cpp). The chunks of a supernode are done
+// one after another while its block of the factor is in cache.
+template <int S>
+constexpr int chunk_width() {
+  for (int w = S; w > kLanes; w -= kLanes)
+    if (S % w == 0 && (kMaxBlock + 1) * (w / kLanes) + 1 <= kRegisters) return w;
+  return kLanes;
+}
+
 // Own rows i0 .. i0+B-1 of a supernode in the forward sweep: the updates from its earlier
 // columns accumulated in registers (the rows are independent, so 4 x NV chains), then
 // the B x B triangle at the diagonal.
-template <int W, int B>
+template <int S, int W, int B>
 BBW_SOLVE_INLINE void forward_own_rows(const double* Ls, int nsrow, double* Ys, int i0) {
   constexpr int NV = W / kLanes;
   V acc[B][NV];
@@ -12,7 +26,7 @@ BBW_SOLVE_INLINE void forward_own_rows(const double* Ls, int nsrow, double* Ys, 
     for (int v = 0; v < NV; ++v) acc[q][v] = zero();
   for (int c = 0; c < i0; ++c) {
     const double* Lc = Ls + std::size_t(c) * nsrow + i0;
-    const double* yc = Ys + std::size_t(c) * W;
+    const double* yc = Ys + std::size_t(c) * S;
     V yv[NV];
     for (int v = 0; v < NV; ++v) yv[v] = load(yc + v * kLanes);
     for (int q = 0; q < B; ++q) {
@@ -21,12 +35,12 @@ BBW_SOLVE_INLINE void forward_own_rows(const double* Ls, int nsrow, double* Ys, 
     }
   }
   for (int q = 0; q < B; ++q) {
-    double* yq = Ys + std::size_t(i0 + q) * W;
+    double* yq = Ys + std::size_t(i0 + q) * S;
     V t[NV];
     for (int v = 0; v < NV; ++v) t[v] = sub(load(yq + v * kLanes), acc[q][v]);
     for (int p = 0; p < q; ++p) {
       const V a = set1(Ls[std::size_t(i0 + p) * nsrow + i0 + q]);
-      const double* yp = Ys + std::size_t(i0 + p) * W;
+      const double* yp = Ys + std::size_t(i0 + p) * S;
       for (int v = 0; v < NV; ++v) t[v] = fnmadd(a, load(yp + v * kLanes), t[v]);
     }
     const V d = set1(1.0 / Ls[std::size_t(i0 + q) * nsrow + i0 + q]);
@@ -34,9 +48,9 @@ BBW_SOLVE_INLINE void forward_own_rows(const double* Ls, int nsrow, double* Ys, 
   }
 }
 
-// Rows below a supernode's columns in the forward sweep, kBlock at a time: each row's
+// Rows below a supernode's columns in the forward sweep, B at a time: each row's
 // update from every column of the supernode accumulated in registers.
-template <int W, int B>
+template <int S, int W, int B>
 BBW_SOLVE_INLINE void forward_rows_below(const double* Ls, int nscol, int nsrow, const int* r,
                                          double* Y, const double* Ys, int i) {
   constexpr int NV = W / kLanes;
@@ -45,7 +59,7 @@ BBW_SOLVE_INLINE void forward_rows_below(const double* Ls, int nscol, int nsrow,
     for (int v = 0; v < NV; ++v) acc[q][v] = zero();
   for (int j = 0; j < nscol; ++j) {
     const double* Lij = Ls + std::size_t(j) * nsrow + nscol + i;
-    const double* yj = Ys + std::size_t(j) * W;
+    const double* yj = Ys + std::size_t(j) * S;
     V yv[NV];
     for (int v = 0; v < NV; ++v) yv[v] = load(yj + v * kLanes);
     for (int q = 0; q < B; ++q) {
@@ -54,7 +68,7 @@ BBW_SOLVE_INLINE void forward_rows_below(const double* Ls, int nscol, int nsrow,
     }
   }
   for (int q = 0; q < B; ++q) {
-    double* yr = Y + std::size_t(r[i + q]) * W;
+    double* yr = Y + std::size_t(r[i + q]) * S;
     for (int v = 0; v < NV; ++v) store(yr + v * kLanes, sub(load(yr + v * kLanes), acc[q][v]));
   }
 }
@@ -62,7 +76,7 @@ BBW_SOLVE_INLINE void forward_rows_below(const double* Ls, int nscol, int nsrow,
 // Columns j0 .. j0+B-1 of a supernode in the backward sweep: the products with every
 // later row (its own rows above the block, then the rows below the supernode), B columns
 // a pass so each row is loaded once for B of them, then the B x B triangle.
-template <int W, int B>
+template <int S, int W, int B>
 BBW_SOLVE_INLINE void backward_columns(const double* Ls, int nscol, int nsrow, const int* r,
                                        const double* Y, double* Ys, int j0) {
   constexpr int NV = W / kLanes;
@@ -78,15 +92,15 @@ BBW_SOLVE_INLINE void backward_columns(const double* Ls, int nscol, int nsrow, c
       for (int v = 0; v < NV; ++v) acc[q][v] = fmadd(a, yv[v], acc[q][v]);
     }
   };
-  for (int t = j0 + B; t < nscol; ++t) add_row(t, Ys + std::size_t(t) * W);
-  for (int t = nscol; t < nsrow; ++t) add_row(t, Y + std::size_t(r[t - nscol]) * W);
+  for (int t = j0 + B; t < nscol; ++t) add_row(t, Ys + std::size_t(t) * S);
+  for (int t = nscol; t < nsrow; ++t) add_row(t, Y + std::size_t(r[t - nscol]) * S);
   for (int q = B - 1; q >= 0; --q) {
-    double* yq = Ys + std::size_t(j0 + q) * W;
+    double* yq = Ys + std::size_t(j0 + q) * S;
     V t[NV];
     for (int v = 0; v < NV; ++v) t[v] = sub(load(yq + v * kLanes), acc[q][v]);
     for (int p = q + 1; p < B; ++p) {
       const V a = set1(Lb[std::size_t(q) * nsrow + j0 + p]);
-      const double* yp = Ys + std::size_t(j0 + p) * W;
+      const double* yp = Ys + std::size_t(j0 + p) * S;
       for (int v = 0; v < NV; ++v) t[v] = fnmadd(a, load(yp + v * kLanes), t[v]);
     }
     const V d = set1(1.0 / Lb[std::size_t(q) * nsrow + j0 + q]);
@@ -94,9 +108,10 @@ BBW_SOLVE_INLINE void backward_columns(const double* Ls, int nscol, int nsrow, c
   }
 }
 
-template <int W>
+template <int S>
 BBW_SOLVE_INLINE void solve_body(const SupernodalFactor& L, double* __restrict Y) {
-  static_assert(W % kLanes == 0, "a row is a whole number of vectors");
+  static_assert(S % kLanes == 0, "a row is a whole number of vectors");
+  constexpr int W = chunk_width<S>(), B = kMaxBlock;
   // Forward: L y = b, supernodes in order; in each, its own rows first (in order, each
   // needs the earlier ones), then the rows below it.
   for (int s = 0; s < L.nsuper; ++s) {
@@ -104,14 +119,16 @@ BBW_SOLVE_INLINE void solve_body(const SupernodalFactor& L, double* __restrict Y
     const int nb = nsrow - nscol;
     const double* Ls = L.x + L.px[s];
     const int* r = L.rows + L.pi[s] + nscol;
-    double* Ys = Y + std::size_t(k1) * W;
-    int i = 0;
-    for (; i + kBlock <= nscol; i += kBlock) forward_own_rows<W, kBlock>(Ls, nsrow, Ys, i);
-    for (; i < nscol; ++i) forward_own_rows<W, 1>(Ls, nsrow, Ys, i);
-    i = 0;
-    for (; i + kBlock <= nb; i += kBlock)
-      forward_rows_below<W, kBlock>(Ls, nscol, nsrow, r, Y, Ys, i);
-    for (; i < nb; ++i) forward_rows_below<W, 1>(Ls, nscol, nsrow, r, Y, Ys, i);
+    for (int c0 = 0; c0 < S; c0 += W) {
+      double* Yc = Y + c0;
+      double* Ys = Yc + std::size_t(k1) * S;
+      int i = 0;
+      for (; i + B <= nscol; i += B) forward_own_rows<S, W, B>(Ls, nsrow, Ys, i);
+      for (; i < nscol; ++i) forward_own_rows<S, W, 1>(Ls, nsrow, Ys, i);
+      i = 0;
+      for (; i + B <= nb; i += B) forward_rows_below<S, W, B>(Ls, nscol, nsrow, r, Yc, Ys, i);
+      for (; i < nb; ++i) forward_rows_below<S, W, 1>(Ls, nscol, nsrow, r, Yc, Ys, i);
+    }
   }
   // Backward: L^T x = y, supernodes in reverse; in each, its columns from the last (each
   // needs the later ones), the leftover columns of a partial block first.
@@ -119,11 +136,14 @@ BBW_SOLVE_INLINE void solve_body(const SupernodalFactor& L, double* __restrict Y
     const int k1 = L.super[s], nscol = L.super[s + 1] - k1, nsrow = L.pi[s + 1] - L.pi[s];
     const double* Ls = L.x + L.px[s];
     const int* r = L.rows + L.pi[s] + nscol;
-    double* Ys = Y + std::size_t(k1) * W;
-    int j = nscol;
-    for (const int full = nscol - nscol % kBlock; j > full; --j)
-      backward_columns<W, 1>(Ls, nscol, nsrow, r, Y, Ys, j - 1);
-    for (; j > 0; j -= kBlock) backward_columns<W, kBlock>(Ls, nscol, nsrow, r, Y, Ys, j - kBlock);
+    for (int c0 = 0; c0 < S; c0 += W) {
+      double* Yc = Y + c0;
+      double* Ys = Yc + std::size_t(k1) * S;
+      int j = nscol;
+      for (const int full = nscol - nscol % B; j > full; --j)
+        backward_columns<S, W, 1>(Ls, nscol, nsrow, r, Yc, Ys, j - 1);
+      for (; j > 0; j -= B) backward_columns<S, W, B>(Ls, nscol, nsrow, r, Yc, Ys, j - B);
+    }
   }
 }
 
