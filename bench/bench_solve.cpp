@@ -6,7 +6,7 @@
 //                    cholmod (CHOLMOD's own), avx2 / avx512 (ours; each the machine has);
 //                    threads:2 is two threads solving at once with the same factor, as
 //                    ADMM's batches do. bytes_per_second counts the factor read twice.
-// Every solve is checked (relative residual <= 1e-10); a wrong one fails the run.
+// Every solve is checked (backward error <= 1e-12); a wrong one fails the run.
 //
 // Usage: bbw_bench [DOMAIN HANDLES | --example NAME] [--benchmark_* flags]
 // Default: ../shared/data/rigs/hand.mesh and hand.tgf where present, else the bundled
@@ -14,6 +14,7 @@
 #include <benchmark/benchmark.h>
 
 #include <atomic>
+#include <cmath>
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
@@ -103,17 +104,22 @@ void prepare(Setup& s, const Eigen::MatrixXd& V, const Eigen::MatrixXi& T,
   if (!s.factor.factorize(s.A, s.rho)) throw bbw::Error("Q_ff + rho I is not positive definite");
 }
 
-// max |(A + rho I) X - B| / max |B|, with A given by its lower triangle.
-double residual(const Setup& s, const Eigen::MatrixXd& X, const Eigen::MatrixXd& B) {
-  Eigen::MatrixXd Y = s.rho * X;
+// Backward error of X: max |(A + rho I) X - B| / max (|A + rho I| |X| + |B|), with A given
+// by its lower triangle (about n eps for a stable solve, whatever the conditioning).
+double backward_error(const Setup& s, const Eigen::MatrixXd& X, const Eigen::MatrixXd& B) {
+  Eigen::MatrixXd Y = s.rho * X, Z = s.rho * X.cwiseAbs();
   for (int c = 0; c < s.A.n; ++c)
     for (int t = s.A.p[c]; t < s.A.p[c + 1]; ++t) {
       const int r = s.A.i[t];
       const double a = s.A.x[t];
       Y.row(r) += a * X.row(c);
-      if (r != c) Y.row(c) += a * X.row(r);
+      Z.row(r) += std::abs(a) * X.row(c).cwiseAbs();
+      if (r != c) {
+        Y.row(c) += a * X.row(r);
+        Z.row(c) += std::abs(a) * X.row(r).cwiseAbs();
+      }
     }
-  return (Y - B).cwiseAbs().maxCoeff() / B.cwiseAbs().maxCoeff();
+  return (Y - B).cwiseAbs().maxCoeff() / (Z + B.cwiseAbs()).maxCoeff();
 }
 
 double factor_bytes(const Setup& s) {
@@ -159,9 +165,11 @@ void bm_solve(benchmark::State& state, const Setup* s, SolveContext::Kernel kern
   }
   state.SetBytesProcessed(static_cast<int64_t>(state.iterations()) *
                           static_cast<int64_t>(2.0 * factor_bytes(*s)));
-  if (const double r = residual(*s, X, B); !(r <= 1e-10)) {
+  if (const double e = backward_error(*s, X, B); !(e <= 1e-12)) {
     g_failed = true;
-    state.SkipWithError(("relative residual " + std::to_string(r)).c_str());
+    char what[64];
+    std::snprintf(what, sizeof(what), "backward error %.3g", e);
+    state.SkipWithError(what);
   }
 }
 
