@@ -15,8 +15,11 @@ constexpr int chunk_width() {
   return kLanes;
 }
 
+// In the functions below, S is the length of a row of Y (its stride) and W the values of
+// it a pass carries (chunk_width), from the pointers they are given.
+
 // Own rows i0 .. i0+B-1 of a supernode in the forward sweep: the updates from its earlier
-// columns accumulated in registers (the rows are independent, so 4 x NV chains), then
+// columns accumulated in registers (the rows are independent, so B x NV chains), then
 // the B x B triangle at the diagonal.
 template <int S, int W, int B>
 BBW_SOLVE_INLINE void forward_own_rows(const double* Ls, int nsrow, double* Ys, int i0) {
