@@ -95,10 +95,14 @@ CoupledResult solve_coupled(const Eigen::SparseMatrix<double>& Q, const Blocks& 
                    std::to_string(static_cast<long long>(lnz)) + " non-zeros each)");
 
   // Start: the independent solutions, normalised (the paper's weights, close to these).
+  // Without ADMM: from its prediction the coupled solve took longer on the hand (101 s
+  // against 89 s, README); the exact phase takes the caller's local steps.
   BoxQpOptions qo;
   qo.tol = opt.tol;
   qo.max_iter = opt.max_iter;
   qo.threads = opt.threads;
+  qo.admm_iterations = 0;
+  qo.local_rings = opt.local_rings;
   qo.cancel = &cancel;
   qo.max_memory = max_memory;
   const BoxQpResult start = solve_box_qp(A, R, KktScale{blocks.Qbf, blocks.Qbb * bc}, qo);
