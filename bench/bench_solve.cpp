@@ -25,7 +25,6 @@
 #include "bbw/boundary_conditions.hpp"
 #include "bbw/error.hpp"
 #include "bbw/examples.hpp"
-#include "bbw/fem.hpp"
 #include "bbw/handles.hpp"
 #include "bbw/io.hpp"
 #include "bbw/mesh.hpp"
@@ -88,19 +87,13 @@ void load(const std::vector<std::string>& args, Eigen::MatrixXd& V, Eigen::Matri
 
 void prepare(Setup& s, const Eigen::MatrixXd& V, const Eigen::MatrixXi& T,
              const bbw::BoundaryConditions& bc) {
-  const Eigen::SparseMatrix<double> Q =
-      bbw::bilaplacian(bbw::cotmatrix(V, T), bbw::massmatrix(V, T));
-  std::vector<char> fixed(V.rows(), 0);
-  for (Eigen::Index q = 0; q < bc.b.size(); ++q) fixed[bc.b[q]] = 1;
-  std::vector<int> free_ids, fixed_ids;
-  for (int v = 0; v < V.rows(); ++v) (fixed[v] ? fixed_ids : free_ids).push_back(v);
-  const auto blocks = bbw::detail::split_blocks(Q, free_ids, fixed_ids);
-  s.n = static_cast<int>(free_ids.size());
-  s.rho =
-      bbw::automatic_admm_rho_scale(static_cast<int>(T.cols()), s.n) * blocks.Qff.diagonal().mean();
-  const std::vector<int> perm = bbw::detail::fill_reducing_ordering(blocks.Qff);
+  const bbw::detail::Prepared p = bbw::detail::prepare(V, T, bc.b, bc.bc);
+  const auto& Qff = p.blocks.Qff;
+  s.n = static_cast<int>(p.free_ids.size());
+  s.rho = bbw::automatic_admm_rho_scale(static_cast<int>(T.cols()), s.n) * Qff.diagonal().mean();
+  const std::vector<int> perm = bbw::detail::fill_reducing_ordering(Qff);
   std::vector<int> scratch(s.n, -1);
-  s.A = bbw::detail::principal_submatrix(blocks.Qff, perm, scratch);
+  s.A = bbw::detail::principal_submatrix(Qff, perm, scratch);
   if (!s.factor.factorize(s.A, s.rho)) throw bbw::Error("Q_ff + rho I is not positive definite");
 }
 

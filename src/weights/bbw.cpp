@@ -223,16 +223,7 @@ double kkt_residual(const Eigen::SparseMatrix<double>& Q, const Eigen::VectorXd&
   return den > 0.0 ? num / den : num;
 }
 
-namespace {
-struct Prepared {
-  Eigen::SparseMatrix<double> Q;
-  std::vector<int> free_ids, fixed_ids;
-  std::vector<char> fixed;
-  detail::Blocks blocks;
-  double seconds_assemble = 0.0;
-};
-
-// Checks the inputs and assembles Q and its free / fixed blocks.
+namespace detail {
 Prepared prepare(const Eigen::MatrixXd& V, const Eigen::MatrixXi& T, const Eigen::VectorXi& b,
                  const Eigen::MatrixXd& bc) {
   const int nv = static_cast<int>(V.rows()), dim = static_cast<int>(V.cols());
@@ -266,12 +257,12 @@ Prepared prepare(const Eigen::MatrixXd& V, const Eigen::MatrixXi& T, const Eigen
   p.seconds_assemble = seconds_since(t0);
   return p;
 }
-}  // namespace
+}  // namespace detail
 
 UnconstrainedResult biharmonic_unconstrained(const Eigen::MatrixXd& V, const Eigen::MatrixXi& T,
                                              const Eigen::VectorXi& b, const Eigen::MatrixXd& bc,
                                              int threads) {
-  const Prepared p = prepare(V, T, b, bc);
+  const detail::Prepared p = detail::prepare(V, T, b, bc);
   UnconstrainedResult res;
   res.seconds_assemble = p.seconds_assemble;
   res.threads = threads > 0 ? threads : std::max(1u, std::thread::hardware_concurrency());
@@ -291,7 +282,7 @@ BbwResult bbw(const Eigen::MatrixXd& V, const Eigen::MatrixXi& T, const Eigen::V
   const auto t_start = Clock::now();
   std::string why;
   if (!opt.is_valid(&why)) throw InvalidInput("bbw options: " + why);
-  const Prepared p = prepare(V, T, b, bc);
+  const detail::Prepared p = detail::prepare(V, T, b, bc);
   const int nv = static_cast<int>(V.rows());
   const Eigen::SparseMatrix<double>& Q = p.Q;
   const detail::Blocks& blocks = p.blocks;
