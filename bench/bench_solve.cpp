@@ -25,9 +25,8 @@
 #include "bbw/boundary_conditions.hpp"
 #include "bbw/error.hpp"
 #include "bbw/examples.hpp"
-#include "bbw/handles.hpp"
 #include "bbw/io.hpp"
-#include "bbw/mesh.hpp"
+#include "bbw/qp.hpp"
 #include "bbw/weights.hpp"
 #include "qp/cholmod_factor.hpp"
 #include "qp/supernodal_solve.hpp"
@@ -75,13 +74,10 @@ void load(const std::vector<std::string>& args, Eigen::MatrixXd& V, Eigen::Matri
   }
   if (paths.size() != 2)
     throw bbw::InvalidInput("usage: bbw_bench [DOMAIN HANDLES | --example NAME] [--benchmark_*]");
-  const bbw::DomainFile file = bbw::read_domain(paths[0]);
-  bbw::validate_domain(file.domain, paths[0]);
-  const bbw::Handles H = bbw::read_handles(paths[1]);
-  bbw::validate_handles(H, paths[1]);
-  V = file.domain.V;
-  T = file.domain.T;
-  bc = bbw::boundary_conditions(V, T, bbw::handles_for_dim(H, file.domain.dim(), file.plane_z));
+  const bbw::Rig rig = bbw::read_rig(paths[0], paths[1]);
+  V = rig.file.domain.V;
+  T = rig.file.domain.T;
+  bc = rig.bc;
   name = paths[0];
 }
 
@@ -90,7 +86,9 @@ void prepare(Setup& s, const Eigen::MatrixXd& V, const Eigen::MatrixXi& T,
   const bbw::detail::Prepared p = bbw::detail::prepare(V, T, bc.b, bc.bc);
   const auto& Qff = p.blocks.Qff;
   s.n = static_cast<int>(p.free_ids.size());
-  s.rho = bbw::automatic_admm_rho_scale(static_cast<int>(T.cols()), s.n) * Qff.diagonal().mean();
+  bbw::BoxQpOptions qo;  // bbw()'s automatic penalty
+  qo.admm_rho_scale = bbw::automatic_admm_rho_scale(static_cast<int>(T.cols()), s.n);
+  s.rho = qo.admm_penalty(Qff);
   const std::vector<int> perm = bbw::detail::fill_reducing_ordering(Qff);
   std::vector<int> scratch(s.n, -1);
   s.A = bbw::detail::principal_submatrix(Qff, perm, scratch);

@@ -6,7 +6,6 @@
 #include <filesystem>
 
 #include "bbw/error.hpp"
-#include "bbw/mesh.hpp"
 #include "resources.hpp"
 
 namespace bbw::cli {
@@ -41,21 +40,6 @@ void ProgressBar::finish() {
     std::fprintf(stderr, "\n");
     drawn_ = false;
   }
-}
-
-Rig load_rig(const std::string& domain_path, const std::string& handles_path) {
-  Rig rig;
-  rig.file = read_domain(domain_path);
-  validate_domain(rig.file.domain, domain_path);
-  Handles H = read_handles(handles_path);
-  validate_handles(H, handles_path);
-  try {
-    rig.handles = handles_for_dim(H, rig.file.domain.dim(), rig.file.plane_z);
-    rig.bc = boundary_conditions(rig.file.domain.V, rig.file.domain.T, rig.handles);
-  } catch (const InvalidInput& e) {
-    throw InvalidInput(handles_path + " on " + domain_path + ": " + e.what());
-  }
-  return rig;
 }
 
 void check_weights_format(const std::string& path) {

@@ -41,14 +41,6 @@ class ProgressBar {
   bool drawn_ = false;
 };
 
-// A domain and its handles, matched: what `weights` and `bench` start from.
-struct Rig {
-  DomainFile file;
-  Handles handles;  // in the domain's dimension
-  BoundaryConditions bc;
-};
-Rig load_rig(const std::string& domain_path, const std::string& handles_path);
-
 // Automatic domain meshing for `weights` and `mesh` (apps/bbw/cmd_mesh.cpp).
 // A DOMAIN needs meshing when it is an SVG or PNG outline or a non-planar triangle surface
 // (OBJ, OFF, PLY, STL); a tet mesh is used as it is, and so is a planar triangle mesh unless

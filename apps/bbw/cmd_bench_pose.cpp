@@ -131,7 +131,7 @@ int run_bench_pose(const BenchPoseArgs& a) {
     if (!a.hand_weights.empty()) {
       W = read_dmat(a.hand_weights);
     } else {
-      const Rig rig = load_rig(mesh, tgf);
+      const Rig rig = read_rig(mesh, tgf);
       BbwOptions opt;
       opt.threads = a.threads;
       const BbwResult res = bbw(rig.file.domain.V, rig.file.domain.T, rig.bc.b, rig.bc.bc, opt);

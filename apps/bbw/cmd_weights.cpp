@@ -148,7 +148,7 @@ int run_weights(const WeightsArgs& a) {
     throw Error("--domain-out: " + a.domain +
                 " is used as the domain as it is (nothing is "
                 "meshed; --remesh meshes a planar mesh's outline)");
-  const Rig rig = load_rig(a.domain, a.handles);
+  const Rig rig = read_rig(a.domain, a.handles);
   const Domain& D = rig.file.domain;
   const BbwResult res = solve_with_progress(D.V, D.T, rig.bc, a.options);
   if (stopped_by_user(res, a.output)) return kInterrupted;
@@ -199,7 +199,7 @@ int run_demo(const DemoArgs& a) {
 }
 
 int run_bench_weights(const BenchWeightsArgs& a) {
-  const Rig rig = load_rig(a.domain, a.handles);
+  const Rig rig = read_rig(a.domain, a.handles);
   const Domain& D = rig.file.domain;
   double best_unc = INFINITY, best_bbw = INFINITY, max_kkt = 0.0;
   int max_iter = 0, threads = 1;

@@ -50,6 +50,9 @@ struct BoxQpOptions {
   std::atomic<int>* columns_done = nullptr;  // incremented as columns finish
   // True when the options are usable; otherwise false and *why says which is wrong and why.
   bool is_valid(std::string* why) const;
+  // The ADMM penalty these options give for A: admm_rho, or when that is 0,
+  // admm_rho_scale * mean(diag A).
+  double admm_penalty(const Eigen::SparseMatrix<double>& A) const;
 };
 
 struct BoxQpResult {

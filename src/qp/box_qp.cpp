@@ -521,6 +521,10 @@ bool BoxQpOptions::is_valid(std::string* why) const {
   return true;
 }
 
+double BoxQpOptions::admm_penalty(const Eigen::SparseMatrix<double>& A) const {
+  return admm_rho > 0.0 ? admm_rho : admm_rho_scale * A.diagonal().mean();
+}
+
 BoxQpResult solve_box_qp(const Eigen::SparseMatrix<double>& A, const Eigen::MatrixXd& R,
                          const KktScale& kkt_scale, const BoxQpOptions& opt) {
   if (std::string why; !opt.is_valid(&why)) throw InvalidInput("solve_box_qp: " + why);
@@ -592,8 +596,7 @@ BoxQpResult solve_box_qp(const Eigen::SparseMatrix<double>& A, const Eigen::Matr
       for (int q = 0; q < n; ++q) M.row(perm[q]) = B.row(q);
     };
     if (opt.admm_iterations > 0) {
-      double rho = opt.admm_rho;
-      if (rho <= 0.0) rho = opt.admm_rho_scale * A.diagonal().mean();
+      const double rho = opt.admm_penalty(A);
       if (!f.factorize(Aperm, rho)) throw Error("solve_box_qp: A + rho I is not positive definite");
       res.factor_nnz = f.factor_nnz();
       res.seconds_warm = seconds_since(t0);

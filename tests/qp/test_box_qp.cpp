@@ -114,6 +114,16 @@ TEST(BoxQp, InvalidOptionsAreRejected) {
   EXPECT_TRUE(o.is_valid(&why)) << why;
 }
 
+// The penalty ADMM factorises with: the one given, else the scale times mean(diag A).
+TEST(BoxQp, AdmmPenaltyIsGivenOrScaledMeanDiagonal) {
+  const SpMat A = chain_bilaplacian(10, 1e-2);
+  bbw::BoxQpOptions o;
+  o.admm_rho_scale = 0.5;
+  EXPECT_DOUBLE_EQ(o.admm_penalty(A), 0.5 * A.diagonal().mean());
+  o.admm_rho = 3.0;
+  EXPECT_EQ(o.admm_penalty(A), 3.0);
+}
+
 TEST(BoxQp, MatchesProjectedGaussSeidelOnChain) {
   const int n = 40;
   const SpMat A = chain_bilaplacian(n, 1e-2);
