@@ -81,7 +81,7 @@ const char* to_string(SolveStatus s);
 
 struct HandleReport {
   SolveStatus status = SolveStatus::converged;
-  int iterations = 0;        // active-set iterations
+  int iterations = 0;        // active-set iterations (0: its prediction was certified as it is)
   int local_iterations = 0;  // of which solved on a region of the free set only
   double kkt = 0.0;          // KKT relative residual of the raw solution
   int at_lower = 0;          // free vertices with w = 0

@@ -137,13 +137,9 @@ HandleReport solve_column(const Problem& P, int j, const Eigen::VectorXd& r,
   std::vector<int> seeds, front, next;
   bool local = false;
   const int rings = opt.local_rings;
-  rep.status = SolveStatus::max_iterations;
-  for (int it = 1; it <= opt.max_iter; ++it) {
-    if (opt.cancel && opt.cancel->load()) {
-      rep.status = SolveStatus::cancelled;
-      break;
-    }
-    rep.iterations = it;
+  // One exact step: solve on the free set (of the region, in a local step) with every
+  // other value held. False when the factorisation fails.
+  auto exact_step = [&]() -> bool {
     // Free set in the global pivot order: the restriction of a good ordering of A is a
     // good ordering of its principal submatrix, taken from the permuted A without a sort.
     free_list.clear();
@@ -174,12 +170,32 @@ HandleReport solve_column(const Problem& P, int j, const Eigen::VectorXd& r,
       }
       for (int v : free_list) in_solve[v] = 0;
       detail::LowerCsc sub = detail::ordered_principal_submatrix(P.Aperm, free_pos, scratch);
-      if (!factor.factorize(sub)) {
+      if (!factor.factorize(sub)) return false;
+      factor.solve(rhs);
+      for (size_t k = 0; k < free_list.size(); ++k) x[free_list[k]] = rhs(k, 0);
+    }
+    return true;
+  };
+  rep.status = SolveStatus::max_iterations;
+  // Pass 0 solves nothing: it certifies the start itself (x_out, the labelled values at
+  // their bounds) and relabels from it. After ADMM that start is a few dozen violated
+  // equations from the answer (hand: 2-24 a handle), so the first step can be a local
+  // one around them instead of a factorisation of the whole free set.
+  for (int it = 0; it <= opt.max_iter; ++it) {
+    if (opt.cancel && opt.cancel->load()) {
+      rep.status = SolveStatus::cancelled;
+      break;
+    }
+    const bool start = it == 0;
+    if (start) {
+      for (int i = 0; i < n; ++i)
+        x[i] = state[i] == kFree ? std::clamp(x_out[i], 0.0, 1.0) : state[i] == kUpper ? 1.0 : 0.0;
+    } else {
+      rep.iterations = it;
+      if (!exact_step()) {
         rep.status = SolveStatus::numerical_failure;
         break;
       }
-      factor.solve(rhs);
-      for (size_t k = 0; k < free_list.size(); ++k) x[free_list[k]] = rhs(k, 0);
     }
     // Certificate on the iterate clipped to the box: the answer we would return.
     xc = x.cwiseMax(0.0).cwiseMin(1.0);
@@ -233,6 +249,22 @@ HandleReport solve_column(const Problem& P, int j, const Eigen::VectorXd& r,
       auto small = [&](const Change& c) { return c.violation < floor; };
       if (!std::all_of(changes.begin(), changes.end(), small))
         changes.erase(std::remove_if(changes.begin(), changes.end(), small), changes.end());
+    }
+    if (start) {
+      // A local first step when the start's violations lie in a small region; otherwise
+      // a global one on the start's labels as they are.
+      local = false;
+      if (rings > 0) {
+        for (const Change& c : changes) seeds.push_back(c.i);
+        const int m = mark_rings(A, seeds, rings, in_region, front, next);
+        const int n_free = static_cast<int>(std::count(state.begin(), state.end(), kFree));
+        local = m < opt.local_fraction * n_free;
+      }
+      if (local) {
+        for (const Change& c : changes) state[c.i] = c.to;
+        x = xc;
+      }
+      continue;
     }
     if (changes.empty()) {
       if (!local) break;  // PDAS fixed point without the tolerance: rounding

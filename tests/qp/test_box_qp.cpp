@@ -214,6 +214,36 @@ TEST(BoxQp, AdmmBatchingDoesNotChangeAnyColumn) {
   EXPECT_GT(ra.admm_iterations, 20);
 }
 
+// The exact phase certifies its start before it solves anything: a prediction already
+// within the tolerance is returned without a factorisation, and one a few violated
+// equations away is finished by a local step around them.
+// The exact phase certifies its start before it solves anything: an ADMM prediction
+// already within the tolerance is returned without a factorisation, and one a few
+// violated equations away is finished by local steps only (the first one included).
+TEST(BoxQp, ExactPhaseCertifiesItsStartFirst) {
+  const int n = 200, k = 4;
+  const SpMat A = chain_bilaplacian(n, 1e-3);
+  Eigen::MatrixXd R = Eigen::MatrixXd::Zero(n, k);  // point loads, like handles
+  for (int j = 0; j < k; ++j) R((j * n) / k + 3, j) = 1.0;
+  bbw::BoxQpOptions plain = admm_options(1e-8, 0, 0.0);
+  const auto pdas = bbw::solve_box_qp(A, R, {}, plain);
+  for (double admm_tol : {1e-10, 1e-8}) {
+    SCOPED_TRACE(admm_tol);
+    const auto r = bbw::solve_box_qp(A, R, {}, admm_options(1e-8, 3000, admm_tol));
+    for (const auto& c : r.columns) {
+      EXPECT_EQ(c.status, bbw::SolveStatus::converged);
+      EXPECT_LE(c.kkt, 1e-8);
+      if (admm_tol < 1e-9) {
+        EXPECT_EQ(c.iterations, 0);
+      } else {
+        EXPECT_GE(c.iterations, 1);
+        EXPECT_EQ(c.local_iterations, c.iterations);
+      }
+    }
+    EXPECT_LT((r.X - pdas.X).cwiseAbs().maxCoeff(), 1e-6);
+  }
+}
+
 // ADMM in batches of columns predicts what one batch of all columns does, also where the
 // columns need several batches of at most 32 (70 columns; one batch of all of them goes
 // through CHOLMOD's solve, so equal only to rounding): the same certified answers.

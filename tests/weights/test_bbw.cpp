@@ -318,6 +318,12 @@ TEST(HeavyBbw, HandIsCertified) {
   if (!have("rigs/hand.mesh")) GTEST_SKIP() << "shared data not found at " << data("");
   const RealCase c = solve_real("rigs/hand.mesh", "rigs/hand.tgf", Normalize::none);
   expect_real_certified(c);
+  // ADMM's prediction leaves a few dozen violated equations a handle (2-24 here), which
+  // local steps finish: most handles need no factorisation of their whole free set (15
+  // of 20 when this was written).
+  int local_only = 0;
+  for (const auto& h : c.res.handles) local_only += h.iterations == h.local_iterations;
+  EXPECT_GE(local_only, static_cast<int>(c.res.handles.size()) / 4);
 }
 
 TEST(HeavyBbw, ArmadilloIsCertified) {
