@@ -178,9 +178,9 @@ HandleReport solve_column(const Problem& P, int j, const Eigen::VectorXd& r,
   };
   rep.status = SolveStatus::max_iterations;
   // Pass 0 solves nothing: it certifies the start itself (x_out, the labelled values at
-  // their bounds) and relabels from it. After ADMM that start is a few dozen violated
-  // equations from the answer (hand: 2-24 a handle), so the first step can be a local
-  // one around them instead of a factorisation of the whole free set.
+  // their bounds). After ADMM that start is a few dozen violated equations from the
+  // answer (hand: 2-24 a handle), so the first step can be a local one around them,
+  // relabelled from the start, instead of a factorisation of the whole free set.
   for (int it = 0; it <= opt.max_iter; ++it) {
     if (opt.cancel && opt.cancel->load()) {
       rep.status = SolveStatus::cancelled;
