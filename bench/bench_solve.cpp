@@ -14,6 +14,7 @@
 #include <benchmark/benchmark.h>
 
 #include <atomic>
+#include <barrier>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
@@ -164,6 +165,55 @@ void bm_solve(benchmark::State& state, const Setup* s, SolveContext::Kernel kern
   }
 }
 
+// One planned solve (CholmodFactor::team_solve) of k right-hand sides by a team of
+// state.threads() threads: threads:2 is both threads on one solve, reading the factor
+// once between them (compare with threads:2 of solve/K at k/2, two solves at once).
+// The time includes each thread copying its half of the right-hand sides in.
+void bm_team(benchmark::State& state, Setup* s) {
+  const int k = static_cast<int>(state.range(0));
+  const int members = state.threads(), member = state.thread_index();
+  static Eigen::MatrixXd B, X;
+  static std::barrier<>* barrier = nullptr;
+  static bbw::detail::TeamSolveState team;
+  if (member == 0) {
+    std::mt19937 rng(1234);
+    std::uniform_real_distribution<double> u(-1.0, 1.0);
+    B.resize(s->n, k);
+    for (Eigen::Index i = 0; i < B.size(); ++i) B.data()[i] = u(rng);
+    X = B;
+    delete barrier;
+    barrier = new std::barrier<>(members);
+    if (!s->factor.plan_team_solve()) {
+      state.SkipWithError("no planned solve here");
+      return;
+    }
+    s->factor.reserve_team_solve(team);
+  }
+  // Google Benchmark starts every thread's loop together, after the set-up above.
+  const int r0 = s->n * member / members, r1 = s->n * (member + 1) / members;
+  for (auto _ : state) {
+    X.middleRows(r0, r1 - r0) = B.middleRows(r0, r1 - r0);
+    if (members > 1) barrier->arrive_and_wait();
+    s->factor.team_solve(X, team, member, members, barrier);
+  }
+  state.SetBytesProcessed(static_cast<int64_t>(state.iterations()) *
+                          static_cast<int64_t>(2.0 * factor_bytes(*s) / members));
+  if (member == 0) {
+    if (const double e = backward_error(*s, X, B); !(e <= 1e-12)) {
+      g_failed = true;
+      char what[64];
+      std::snprintf(what, sizeof(what), "backward error %.3g", e);
+      state.SkipWithError(what);
+    }
+    double work[3];
+    s->factor.team_plan_work(work);
+    const double all = work[0] + work[1] + work[2];
+    state.counters["bin0"] = work[0] / all;
+    state.counters["bin1"] = work[1] / all;
+    state.counters["top"] = work[2] / all;
+  }
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -199,6 +249,12 @@ int main(int argc, char** argv) {
     auto* b = benchmark::RegisterBenchmark(("solve/" + name).c_str(), bm_solve, &s, kernel);
     b->Unit(benchmark::kMillisecond)->UseRealTime();
     for (int k : {1, 8, 16, 24, 32}) b->Arg(k);
+    b->Threads(1)->Threads(2);
+  }
+  if (bbw::detail::supernodal_solve_available()) {
+    auto* b = benchmark::RegisterBenchmark("solve/team", bm_team, &s);
+    b->Unit(benchmark::kMillisecond)->UseRealTime();
+    for (int k : {8, 16, 24, 32}) b->Arg(k);
     b->Threads(1)->Threads(2);
   }
   benchmark::RunSpecifiedBenchmarks();

@@ -28,6 +28,13 @@ struct BoxQpOptions {
   // (measured in README.md, Performance). The answers are the same bit for bit up to 32
   // columns; past that one batch goes through CHOLMOD's solve, equal only to rounding.
   bool admm_parallel_columns = true;
+  // With two workers and a factor of A + rho I of at least this many entries, the two
+  // carry one batch together where they would carry two (one solve, its tree split
+  // between them, reads the factor once; at this size the solves are bound by reading
+  // it). Every ADMM solve then follows that split's arithmetic, so the answers stay the
+  // same bit for bit on 1 or 2 threads and in any batching, and differ from a run below
+  // the threshold by rounding only (README.md, Performance).
+  double team_solve_min_entries = 4e6;
   double admm_rho = 0.0;  // 0: automatic, admm_rho_scale * mean(diag A)
   // bbw() passes automatic_admm_rho_scale() (3e-3, less on large tet meshes).
   double admm_rho_scale = 3e-3;

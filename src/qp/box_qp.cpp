@@ -7,6 +7,8 @@
 
 #include <Eigen/Dense>
 #include <algorithm>
+#include <atomic>
+#include <barrier>
 #include <chrono>
 #include <cmath>
 #include <condition_variable>
@@ -322,6 +324,7 @@ struct AdmmSetup {
   int max_iterations;
   int mem;
   std::atomic<bool>* cancel;
+  bool planned;  // the factor has a team plan: every batch of up to kMaxSolveWidth solves by it
 };
 
 // One column's ADMM state: the Anderson history dF, dG and its Gram matrix H = dF^T dF
@@ -334,74 +337,141 @@ struct AdmmColumn {
   double best = INFINITY;
 };
 
-// A worker's work arrays, grown to the widest batch it has carried.
+// A batch's work arrays (x, p and the planned solve's rows), grown to the widest batch
+// carried, and a worker's own vectors F, G.
 struct AdmmWork {
   Eigen::MatrixXd x, p;
+  detail::TeamSolveState rows;
   Eigen::VectorXd F, G;
+};
+
+// Two workers carrying one batch: its work arrays, and what member 0 tells member 1.
+struct AdmmTeam {
+  std::barrier<> barrier{2};
+  AdmmWork work;
+  std::vector<char> finished;  // by slot of the batch: the column left ADMM this step
+  // Member 0's decisions to go on, alternating between two flags: a member reads the last
+  // one after the barrier, when member 0 may already have written the next.
+  std::atomic<bool> go[2] = {false, false};
+  long decisions[2] = {0, 0};  // decisions each member has taken part in
 };
 
 // Up to `steps` ADMM iterations on the columns `cols` of V (n by k), all solved together.
 // Columns that converge, reach the cap, or see a cancellation move from `cols` to `done`.
-void admm_steps(const AdmmSetup& s, std::vector<int>& cols, std::vector<int>& done,
-                Eigen::MatrixXd& V, std::vector<AdmmColumn>& state, AdmmWork& w,
-                detail::SolveContext& context, int steps) {
+// With a team, both members call this with the same cols (member 0 alone changes it and
+// `done`): each carries every other column's updates and its share of the solve.
+void admm_steps_body(const AdmmSetup& s, std::vector<int>& cols, std::vector<int>& done,
+                     Eigen::MatrixXd& V, std::vector<AdmmColumn>& state, AdmmWork& own,
+                     detail::SolveContext& context, int steps, AdmmTeam* team, int member) {
   const double alpha = 1.6;
   const Eigen::Index n = V.rows();
-  const int mem = s.mem;
-  if (w.x.cols() < static_cast<Eigen::Index>(cols.size())) {
-    w.x.resize(n, static_cast<Eigen::Index>(cols.size()));
-    w.p.resize(n, static_cast<Eigen::Index>(cols.size()));
+  const int mem = s.mem, members = team ? 2 : 1;
+  AdmmWork& w = team ? team->work : own;  // x, p (and the solve's rows) of the batch
+  auto sync = [&] {
+    if (team) team->barrier.arrive_and_wait();
+  };
+  if (member == 0) {
+    if (w.x.cols() < static_cast<Eigen::Index>(cols.size())) {
+      w.x.resize(n, static_cast<Eigen::Index>(cols.size()));
+      w.p.resize(n, static_cast<Eigen::Index>(cols.size()));
+    }
+    if (s.planned && !w.rows.Y) s.factor.reserve_team_solve(w.rows);
+    if (team) team->finished.assign(cols.size(), 0);
   }
   std::vector<int> still;
-  for (int step = 0; step < steps && !cols.empty(); ++step) {
-    if (s.cancel && s.cancel->load()) break;
+  for (int step = 0;; ++step) {
+    // Member 0 decides whether the batch goes on, so both members stop together.
+    bool go = false;
+    if (member == 0) go = step < steps && !cols.empty() && !(s.cancel && s.cancel->load());
+    if (team) {
+      const int flag = static_cast<int>(team->decisions[member]++ & 1);
+      if (member == 0) team->go[flag] = go;
+      sync();
+      go = team->go[flag];
+    }
+    if (!go) break;
     const int ka = static_cast<int>(cols.size());
-    for (int a = 0; a < ka; ++a) {
+    for (int a = member; a < ka; a += members) {
       const int j = cols[a];
       w.p.col(a) = V.col(j).cwiseMax(0.0).cwiseMin(1.0);
       w.x.col(a) = s.Rp.col(j) + s.rho * (2.0 * w.p.col(a) - V.col(j));
     }
-    s.factor.solve(w.x.leftCols(ka), context);
-    still.clear();
-    for (int a = 0; a < ka; ++a) {
+    if (s.planned && ka <= detail::kMaxSolveWidth) {
+      sync();
+      s.factor.team_solve(w.x.leftCols(ka), w.rows, member, members,
+                          team ? &team->barrier : nullptr);
+    } else {
+      s.factor.solve(w.x.leftCols(ka), context);  // never in a team (see AdmmSchedule)
+    }
+    for (int a = member; a < ka; a += members) {
       const int j = cols[a];
       AdmmColumn& c = state[j];
+      bool finished = false;
       ++c.its;
-      w.F = alpha * (w.x.col(a) - w.p.col(a));              // T(v) - v
-      w.G = V.col(j) + w.F;                                 // T(v)
-      const double fn = w.F.cwiseAbs().maxCoeff() / alpha;  // = |x - P(v)|_inf
+      own.F = alpha * (w.x.col(a) - w.p.col(a));              // T(v) - v
+      own.G = V.col(j) + own.F;                               // T(v)
+      const double fn = own.F.cwiseAbs().maxCoeff() / alpha;  // = |x - P(v)|_inf
       if (fn <= s.tol) {
-        done.push_back(j);
-        continue;
-      }
-      if (fn > 2.0 * c.best) c.hist = 0;  // the accelerated step went wrong: restart
-      c.best = std::min(c.best, fn);
-      if (c.hist == 0 || mem == 0) {
-        V.col(j) = w.G;
+        finished = true;
       } else {
-        const int m = std::min(c.hist, mem);
-        const int slot = (c.hist - 1) % mem;
-        c.dF.col(slot) = w.F - c.prevF;
-        c.dG.col(slot) = w.G - c.prevG;
-        for (int t = 0; t < m; ++t) c.H(slot, t) = c.H(t, slot) = c.dF.col(slot).dot(c.dF.col(t));
-        Eigen::MatrixXd Hm = c.H.topLeftCorner(m, m);
-        Hm.diagonal().array() += 1e-12 * Hm.diagonal().maxCoeff() + 1e-300;
-        const Eigen::VectorXd gamma = Hm.ldlt().solve(c.dF.leftCols(m).transpose() * w.F);
-        V.col(j) = w.G - c.dG.leftCols(m) * gamma;
+        if (fn > 2.0 * c.best) c.hist = 0;  // the accelerated step went wrong: restart
+        c.best = std::min(c.best, fn);
+        if (c.hist == 0 || mem == 0) {
+          V.col(j) = own.G;
+        } else {
+          const int m = std::min(c.hist, mem);
+          const int slot = (c.hist - 1) % mem;
+          c.dF.col(slot) = own.F - c.prevF;
+          c.dG.col(slot) = own.G - c.prevG;
+          for (int t = 0; t < m; ++t) c.H(slot, t) = c.H(t, slot) = c.dF.col(slot).dot(c.dF.col(t));
+          Eigen::MatrixXd Hm = c.H.topLeftCorner(m, m);
+          Hm.diagonal().array() += 1e-12 * Hm.diagonal().maxCoeff() + 1e-300;
+          const Eigen::VectorXd gamma = Hm.ldlt().solve(c.dF.leftCols(m).transpose() * own.F);
+          V.col(j) = own.G - c.dG.leftCols(m) * gamma;
+        }
+        c.prevF = own.F;
+        c.prevG = own.G;
+        ++c.hist;
+        finished = c.its >= s.max_iterations;
       }
-      c.prevF = w.F;
-      c.prevG = w.G;
-      ++c.hist;
-      if (c.its >= s.max_iterations)
+      if (team)
+        team->finished[a] = finished;
+      else if (finished)
         done.push_back(j);
       else
         still.push_back(j);
     }
-    cols.swap(still);
+    if (team) {
+      sync();
+      if (member == 0) {
+        for (int a = 0; a < ka; ++a) (team->finished[a] ? done : still).push_back(cols[a]);
+        std::fill(team->finished.begin(), team->finished.end(), 0);
+      }
+    }
+    if (member == 0) {
+      cols.swap(still);
+      still.clear();
+    }
   }
-  if (s.cancel && s.cancel->load()) {
+  if (member == 0 && s.cancel && s.cancel->load()) {
     done.insert(done.end(), cols.begin(), cols.end());
     cols.clear();
+  }
+}
+
+void admm_steps(const AdmmSetup& s, std::vector<int>& cols, std::vector<int>& done,
+                Eigen::MatrixXd& V, std::vector<AdmmColumn>& state, AdmmWork& own,
+                detail::SolveContext& context, int steps, AdmmTeam* team = nullptr,
+                int member = 0) {
+  if (!team) return admm_steps_body(s, cols, done, V, state, own, context, steps, nullptr, 0);
+  try {
+    admm_steps_body(s, cols, done, V, state, own, context, steps, team, member);
+  } catch (...) {
+    // The other member must not wait for this one: it stops at its next step (member 0
+    // stopping tells member 1 so; member 1 stopping leaves member 0 its bounded steps).
+    if (member == 0) team->go[0] = team->go[1] = false;
+    team->barrier.arrive_and_drop();
+    throw;
   }
 }
 
@@ -414,21 +484,39 @@ constexpr int kAdmmSteps = 16;
 // waiting for their exact phase.
 class AdmmSchedule {
  public:
-  AdmmSchedule(int k, int threads, bool one_batch) : threads_(threads), one_batch_(one_batch) {
+  // team: two workers may carry one batch together (AdmmTeam), where two batches would
+  // otherwise be formed: one solve of all the columns reads the factor once, two read it
+  // twice.
+  AdmmSchedule(int k, int threads, bool one_batch, bool team)
+      : threads_(threads), one_batch_(one_batch), team_(team && threads == 2 && !one_batch) {
     for (int j = 0; j < k; ++j) waiting_.push_back(j);
     live_ = k;
   }
-  enum class Task { admm, exact, done };
-  // Blocks until there is work for this worker: a batch (in `batch`) or a column (in j).
+  enum class Task { admm, team_lead, team_join, exact, done };
+  // Blocks until there is work for this worker: a batch (in `batch`; team_lead and
+  // team_join carry team_batch()) or a column (in j).
   Task next(std::vector<int>& batch, int& j) {
     std::unique_lock<std::mutex> lock(m_);
     for (;;) {
       if (failed_) return Task::done;
+      if (join_pending_) {
+        join_pending_ = false;
+        return Task::team_join;
+      }
       // One batch while the live columns fit one solve's width, else one a worker not
       // busy with an exact phase (columns waiting for a busy worker would stall).
       const int want =
           one_batch_ || live_ <= detail::kSolveStep ? 1 : std::max(1, threads_ - exact_running_);
-      if (!waiting_.empty() && batches_ < want) {
+      if (team_ && want == 2 && batches_ == 0 && static_cast<int>(waiting_.size()) == live_ &&
+          live_ <= detail::kMaxSolveWidth) {
+        team_batch_.swap(waiting_);
+        waiting_.clear();
+        ++batches_;
+        team_out_ = join_pending_ = true;
+        cv_.notify_all();
+        return Task::team_lead;
+      }
+      if (!team_out_ && !waiting_.empty() && batches_ < want) {
         int size = static_cast<int>(waiting_.size());
         if (!one_batch_) size = std::min({size, (live_ + want - 1) / want, detail::kMaxSolveWidth});
         batch.assign(waiting_.begin(), waiting_.begin() + size);
@@ -436,7 +524,9 @@ class AdmmSchedule {
         ++batches_;
         return Task::admm;
       }
-      if (!exact_.empty()) {
+      // While a team is out its columns come back soon: wait for them rather than start
+      // an exact phase that would keep the next team from forming.
+      if (!team_out_ && !exact_.empty()) {
         j = exact_.front();
         exact_.erase(exact_.begin());
         ++exact_running_;
@@ -446,6 +536,8 @@ class AdmmSchedule {
       cv_.wait(lock);
     }
   }
+  // The columns of the team's batch (member 0 alone changes them while it runs).
+  std::vector<int>& team_batch() { return team_batch_; }
   // A batch back: the columns still live, and those done with ADMM.
   void returned(const std::vector<int>& live, const std::vector<int>& done) {
     const std::lock_guard<std::mutex> lock(m_);
@@ -453,6 +545,7 @@ class AdmmSchedule {
     exact_.insert(exact_.end(), done.begin(), done.end());
     live_ -= static_cast<int>(done.size());
     --batches_;
+    team_out_ = false;
     if (live_ == 0) admm_end_ = Clock::now();
     cv_.notify_all();
   }
@@ -471,10 +564,11 @@ class AdmmSchedule {
  private:
   std::mutex m_;
   std::condition_variable cv_;
-  std::vector<int> waiting_, exact_;
+  std::vector<int> waiting_, exact_, team_batch_;
   int live_ = 0, batches_ = 0, exact_running_ = 0;
   const int threads_;
-  const bool one_batch_;
+  const bool one_batch_, team_;
+  bool team_out_ = false, join_pending_ = false;
   bool failed_ = false;
   Clock::time_point admm_end_ = Clock::now();
 };
@@ -547,6 +641,8 @@ bool BoxQpOptions::is_valid(std::string* why) const {
   if (local_rings < 0) return fail("local_rings must be >= 0 (0: no local steps)");
   if (!(std::isfinite(local_fraction) && local_fraction > 0.0 && local_fraction <= 1.0))
     return fail("local_fraction must be in (0, 1]");
+  if (!(team_solve_min_entries >= 0.0))
+    return fail("team_solve_min_entries must be >= 0 (a number of factor entries)");
   if (!finite_at_least(small_change, 0.0))
     return fail("small_change must be a non-negative number");
   if (!finite_at_least(max_memory, 0.0)) return fail("max_memory must be >= 0 bytes (0: no limit)");
@@ -642,7 +738,8 @@ BoxQpResult solve_box_qp(const Eigen::SparseMatrix<double>& A, const Eigen::Matr
           opt.admm_tol,
           opt.admm_iterations,
           static_cast<int>(std::clamp(std::floor(double(1 << 30) / per_slot), 0.0, 5.0)),
-          opt.cancel};
+          opt.cancel,
+          f.factor_nnz() >= opt.team_solve_min_entries && f.plan_team_solve()};
       std::vector<AdmmColumn> columns(k);
       std::vector<int> admm_its(k, 0);
       for (auto& c : columns) {
@@ -672,7 +769,8 @@ BoxQpResult solve_box_qp(const Eigen::SparseMatrix<double>& A, const Eigen::Matr
       // ADMM and the exact phase on the same workers: columns leave ADMM at different
       // iterations (101-218 on the hand), and a solve costs about the same for 1 column as
       // for 8, so the late ones share one solve while the other workers certify the rest.
-      AdmmSchedule schedule(k, res.threads, !opt.admm_parallel_columns);
+      AdmmSchedule schedule(k, res.threads, !opt.admm_parallel_columns, setup.planned);
+      AdmmTeam team;
       std::vector<std::unique_ptr<detail::SolveContext>> contexts(res.threads);
       for (auto& c : contexts) c = std::make_unique<detail::SolveContext>();
       std::vector<AdmmWork> work(res.threads);
@@ -687,15 +785,22 @@ BoxQpResult solve_box_qp(const Eigen::SparseMatrix<double>& A, const Eigen::Matr
           const auto task = schedule.next(batch, j);
           if (task == AdmmSchedule::Task::done) return;
           try {
-            if (task == AdmmSchedule::Task::admm) {
+            if (task == AdmmSchedule::Task::team_join) {
+              std::vector<int> none;
+              admm_steps(setup, schedule.team_batch(), none, v, columns, work[w], *contexts[w],
+                         kAdmmSteps, &team, 1);
+            } else if (task == AdmmSchedule::Task::admm || task == AdmmSchedule::Task::team_lead) {
+              const bool lead = task == AdmmSchedule::Task::team_lead;
+              std::vector<int>& cols = lead ? schedule.team_batch() : batch;
               done.clear();
-              admm_steps(setup, batch, done, v, columns, work[w], *contexts[w], kAdmmSteps);
+              admm_steps(setup, cols, done, v, columns, work[w], *contexts[w], kAdmmSteps,
+                         lead ? &team : nullptr, 0);
               for (int d : done) {
                 label(d);
                 admm_its[d] = columns[d].its;
                 columns[d] = AdmmColumn();  // its history is no longer needed
               }
-              schedule.returned(batch, done);
+              schedule.returned(cols, done);
             } else {
               res.columns[j] = solve_column(P, j, R.col(j), state0[j], res.X.col(j), opt,
                                             *factors[w], scratches[w]);

@@ -138,6 +138,8 @@ struct CholmodFactor::Impl {
   cholmod_common c;
   cholmod_factor* L = nullptr;
   SolveContext own;  // for solve(B)
+  SolvePlan plan;    // for team_solve, when planned
+  bool planned = false;
   Impl() {
     cholmod_start(&c);
     c.print = 0;
@@ -184,6 +186,7 @@ SerialOpenMpScope::~SerialOpenMpScope() {
 
 bool CholmodFactor::factorize(const LowerCsc& A, double shift) {
   const SerialOpenMpScope serial;
+  impl_->planned = false;
   if (impl_->L) cholmod_free_factor(&impl_->L, &impl_->c);
   cholmod_sparse s = view(A);
   impl_->L = cholmod_analyze(&s, &impl_->c);
@@ -192,6 +195,22 @@ bool CholmodFactor::factorize(const LowerCsc& A, double shift) {
   const int ok = cholmod_factorize_p(&s, beta, nullptr, 0, impl_->L, &impl_->c);
   return ok && impl_->c.status == CHOLMOD_OK && impl_->L->minor == impl_->L->n;
 }
+
+namespace {
+
+SupernodalFactor supernodal_view(const cholmod_factor* L) {
+  SupernodalFactor F;
+  F.n = static_cast<int>(L->n);
+  F.nsuper = static_cast<int>(L->nsuper);
+  F.super = static_cast<const int*>(L->super);
+  F.pi = static_cast<const int*>(L->pi);
+  F.px = static_cast<const int*>(L->px);
+  F.rows = static_cast<const int*>(L->s);
+  F.x = static_cast<const double*>(L->x);
+  return F;
+}
+
+}  // namespace
 
 // The solution and workspace arrays stay allocated between solves (cholmod_solve2
 // reuses them while the sizes match): no allocation, and no page faults, per solve.
@@ -263,15 +282,7 @@ struct SolveContext::Impl {
       for (int c = 0; c < k; ++c) y[c] = B(src, c);
       for (int c = k; c < w; ++c) y[c] = 0.0;
     }
-    SupernodalFactor F;
-    F.n = n;
-    F.nsuper = static_cast<int>(L->nsuper);
-    F.super = static_cast<const int*>(L->super);
-    F.pi = static_cast<const int*>(L->pi);
-    F.px = static_cast<const int*>(L->px);
-    F.rows = static_cast<const int*>(L->s);
-    F.x = static_cast<const double*>(L->x);
-    supernodal_solve(F, Y, w, isa);
+    supernodal_solve(supernodal_view(L), Y, w, isa);
     for (int i = 0; i < n; ++i) {
       const double* y = Y + static_cast<size_t>(i) * w;
       const int dst = perm ? perm[i] : i;
@@ -289,6 +300,71 @@ void CholmodFactor::solve(Eigen::Ref<Eigen::MatrixXd> B, SolveContext& context) 
 
 void CholmodFactor::solve(Eigen::Ref<Eigen::MatrixXd> B) {
   solve(B, impl_->own);
+}
+
+bool CholmodFactor::plan_team_solve() {
+  const cholmod_factor* L = impl_->L;
+  if (!L || !L->is_super || !L->is_ll || L->xtype != CHOLMOD_REAL || !supernodal_solve_available())
+    return false;
+  impl_->plan = make_solve_plan(supernodal_view(L));
+  impl_->planned = true;
+  return true;
+}
+
+void CholmodFactor::reserve_team_solve(TeamSolveState& state) const {
+  if (!impl_->planned)
+    throw std::logic_error("CholmodFactor::reserve_team_solve before plan_team_solve");
+  const size_t need =
+      static_cast<size_t>(impl_->plan.rows(static_cast<int>(impl_->L->n))) * kMaxSolveWidth + 8;
+  if (state.rows.size() < need) state.rows.assign(need, 0.0);
+  state.Y = state.rows.data();
+  while (reinterpret_cast<std::uintptr_t>(state.Y) % 64 != 0) ++state.Y;
+}
+
+void CholmodFactor::team_plan_work(double work[3]) const {
+  work[0] = impl_->plan.work[0];
+  work[1] = impl_->plan.work[1];
+  work[2] = impl_->plan.top_work;
+}
+
+void CholmodFactor::team_solve(Eigen::Ref<Eigen::MatrixXd> B, TeamSolveState& state, int member,
+                               int members, std::barrier<>* barrier) const {
+  const cholmod_factor* L = impl_->L;
+  if (!impl_->planned) throw std::logic_error("CholmodFactor::team_solve before plan_team_solve");
+  const int n = static_cast<int>(L->n), k = static_cast<int>(B.cols());
+  if (B.rows() != n || k > kMaxSolveWidth || !state.Y)
+    throw std::invalid_argument("CholmodFactor::team_solve: wrong sizes");
+  if (k == 0) return;
+  const int w = solve_width(k);
+  const SupernodalFactor F = supernodal_view(L);
+  const SolvePlan& plan = impl_->plan;
+  double* Y = state.Y;
+  const int* perm = static_cast<const int*>(L->Perm);
+  auto sync = [&] {
+    if (members > 1) barrier->arrive_and_wait();
+  };
+  // Each member permutes its share of the rows in and, at the end, out.
+  const int r0 = static_cast<int>(static_cast<long>(n) * member / members);
+  const int r1 = static_cast<int>(static_cast<long>(n) * (member + 1) / members);
+  for (int i = r0; i < r1; ++i) {
+    double* y = Y + static_cast<size_t>(i) * w;
+    const int src = perm ? perm[i] : i;
+    for (int c = 0; c < k; ++c) y[c] = B(src, c);
+    for (int c = k; c < w; ++c) y[c] = 0.0;
+  }
+  sync();
+  for (int b = member; b < 2; b += members) planned_forward(F, plan, b, Y, w);
+  sync();
+  planned_top(F, plan, Y, w, member, members);
+  sync();
+  for (int b = member; b < 2; b += members) planned_backward(F, plan, b, Y, w);
+  sync();
+  for (int i = r0; i < r1; ++i) {
+    const double* y = Y + static_cast<size_t>(i) * w;
+    const int dst = perm ? perm[i] : i;
+    for (int c = 0; c < k; ++c) B(dst, c) = y[c];
+  }
+  sync();
 }
 
 double CholmodFactor::factor_nnz() const {

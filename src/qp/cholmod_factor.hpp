@@ -4,6 +4,7 @@
 
 #include <Eigen/Core>
 #include <Eigen/SparseCore>
+#include <barrier>
 #include <memory>
 #include <vector>
 
@@ -94,6 +95,13 @@ class SolveContext {
   std::unique_ptr<Impl> impl_;
 };
 
+// The rows a planned solve (CholmodFactor::team_solve) works in, shared by the threads of
+// one team (one per team, reserved before the team starts).
+struct TeamSolveState {
+  std::vector<double> rows;
+  double* Y = nullptr;  // 64-byte aligned, in rows
+};
+
 class CholmodFactor {
  public:
   CholmodFactor();
@@ -110,6 +118,22 @@ class CholmodFactor {
   // The same with the workspace of the calling thread: safe to call from several threads
   // at once, each with its own context.
   void solve(Eigen::Ref<Eigen::MatrixXd> B, SolveContext& context) const;
+  // A solve shared by a team of threads: SolvePlan (supernodal_solve.hpp) splits the
+  // factor's tree into two parts solved at once and a top whose columns are shared out, so
+  // the threads read the factor about once between them. plan_team_solve() (after
+  // factorize, one thread) builds the plan; it returns false, and team_solve must not be
+  // called, unless the factor is supernodal LL' and our kernel runs here.
+  // reserve_team_solve sizes a state for up to kMaxSolveWidth right-hand sides. Then every
+  // member m of `members` (1 or 2) calls team_solve with the same B (n by k, k <=
+  // kMaxSolveWidth) and state; with two, `barrier` is the team's, and team_solve returns
+  // once B holds the answer. A column's answer has the same bits whatever the team's size,
+  // k and the other columns.
+  [[nodiscard]] bool plan_team_solve();
+  void reserve_team_solve(TeamSolveState& state) const;
+  void team_solve(Eigen::Ref<Eigen::MatrixXd> B, TeamSolveState& state, int member, int members,
+                  std::barrier<>* barrier) const;
+  // Factor entries in the plan's two parts and its top (for tests and benchmarks).
+  void team_plan_work(double work[3]) const;
   // Non-zeros of the factor.
   double factor_nnz() const;
   // Memory the factor takes, in bytes (estimate from its non-zeros).

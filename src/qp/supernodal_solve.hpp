@@ -5,6 +5,8 @@
 // with register-blocked updates.
 #pragma once
 
+#include <vector>
+
 namespace bbw::detail {
 
 // The supernodal arrays of an LL^T factor (CHOLMOD's L->super, pi, px, s, x), 0-based:
@@ -45,6 +47,41 @@ bool supernodal_solve_available(SolveIsa isa = SolveIsa::best);
 // aligned), width a multiple of kSolveStep in [kSolveStep, kMaxSolveWidth]. Requires
 // supernodal_solve_available(isa).
 void supernodal_solve(const SupernodalFactor& L, double* Y, int width,
+                      SolveIsa isa = SolveIsa::best);
+
+// The same solve split for two threads sharing one stream of the factor (a solve is bound
+// by reading the factor, and one of 16 right-hand sides costs far less than two of 8).
+// The supernodal tree is cut into two sets of whole subtrees (bins) of about equal work and
+// the rest (top, their ancestors). The bins' forward sweeps are independent except for
+// their updates of top rows, which each sends to buffer rows of its own past n; the top
+// adds both buffers (in a fixed order) before its own sweeps, its columns shared out; then
+// the bins' backward sweeps are independent again. Each column's arithmetic is fixed by
+// the plan, so one thread running every part gives the same bits as two.
+struct SolvePlan {
+  std::vector<int> bin[2];        // supernodes of each bin, ascending
+  std::vector<int> top;           // the other supernodes, ascending
+  std::vector<int> forward_rows;  // L.rows, with each bin's rows in the top sent to its buffer
+  std::vector<int> top_rows;      // the top's rows (factor columns), by buffer slot
+  double work[2] = {0.0, 0.0};    // factor entries in each bin
+  double top_work = 0.0;          // and in the top
+  // Rows of Y a planned solve needs: n, then each bin's buffer.
+  int rows(int n) const { return n + 2 * static_cast<int>(top_rows.size()); }
+};
+
+// The cut that minimises top work + the larger bin's (largest-first packing of subtrees,
+// the heaviest one split further while that pays).
+SolvePlan make_solve_plan(const SupernodalFactor& L);
+
+// The parts of a planned solve of Y (plan.rows(L.n) rows of `width`, the buffer rows
+// anything): forward(b) for both bins, in any order or at once; then top(m, members) for
+// every member m (each carries a share of the columns: a whole row is carried in one
+// pass, a share in passes of one vector); then backward(b) for both bins, in any order or
+// at once.
+void planned_forward(const SupernodalFactor& L, const SolvePlan& plan, int b, double* Y, int width,
+                     SolveIsa isa = SolveIsa::best);
+void planned_top(const SupernodalFactor& L, const SolvePlan& plan, double* Y, int width, int member,
+                 int members, SolveIsa isa = SolveIsa::best);
+void planned_backward(const SupernodalFactor& L, const SolvePlan& plan, int b, double* Y, int width,
                       SolveIsa isa = SolveIsa::best);
 
 }  // namespace bbw::detail

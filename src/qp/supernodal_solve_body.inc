@@ -111,18 +111,23 @@ BBW_SOLVE_INLINE void backward_columns(const double* Ls, int nscol, int nsrow, c
   }
 }
 
-template <int S>
-BBW_SOLVE_INLINE void solve_body(const SupernodalFactor& L, double* __restrict Y) {
-  static_assert(S % kLanes == 0, "a row is a whole number of vectors");
-  constexpr int W = chunk_width<S>(), B = kMaxBlock;
-  // Forward: L y = b, supernodes in order; in each, its own rows first (in order, each
-  // needs the earlier ones), then the rows below it.
-  for (int s = 0; s < L.nsuper; ++s) {
+// Forward sweep (L y = b) over supernodes: all of them in order, or the `count` of
+// `list` (ascending, so each after its descendants). `rows` is the array of row indices
+// the rows below each supernode are scattered to (L.rows, or a copy that sends some of
+// them to buffer rows past n).
+template <int S, int W = chunk_width<S>()>
+BBW_SOLVE_INLINE void forward_sweep(const SupernodalFactor& L, const int* rows, const int* list,
+                                    int count, double* __restrict Y, int cb = 0, int ce = S) {
+  constexpr int B = kMaxBlock;
+  // In each supernode its own rows first (in order, each needs the earlier ones), then the
+  // rows below it.
+  for (int at = 0; at < count; ++at) {
+    const int s = list ? list[at] : at;
     const int k1 = L.super[s], nscol = L.super[s + 1] - k1, nsrow = L.pi[s + 1] - L.pi[s];
     const int nb = nsrow - nscol;
     const double* Ls = L.x + L.px[s];
-    const int* r = L.rows + L.pi[s] + nscol;
-    for (int c0 = 0; c0 < S; c0 += W) {
+    const int* r = rows + L.pi[s] + nscol;
+    for (int c0 = cb; c0 < ce; c0 += W) {
       double* Yc = Y + c0;
       double* Ys = Yc + std::size_t(k1) * S;
       int i = 0;
@@ -133,13 +138,20 @@ BBW_SOLVE_INLINE void solve_body(const SupernodalFactor& L, double* __restrict Y
       for (; i < nb; ++i) forward_rows_below<S, W, 1>(Ls, nscol, nsrow, r, Yc, Ys, i);
     }
   }
-  // Backward: L^T x = y, supernodes in reverse; in each, its columns from the last (each
-  // needs the later ones), the leftover columns of a partial block first.
-  for (int s = L.nsuper - 1; s >= 0; --s) {
+}
+
+// Backward sweep (L^T x = y) over the same supernodes in reverse; in each, its columns
+// from the last (each needs the later ones), the leftover columns of a partial block first.
+template <int S, int W = chunk_width<S>()>
+BBW_SOLVE_INLINE void backward_sweep(const SupernodalFactor& L, const int* list, int count,
+                                     double* __restrict Y, int cb = 0, int ce = S) {
+  constexpr int B = kMaxBlock;
+  for (int at = count - 1; at >= 0; --at) {
+    const int s = list ? list[at] : at;
     const int k1 = L.super[s], nscol = L.super[s + 1] - k1, nsrow = L.pi[s + 1] - L.pi[s];
     const double* Ls = L.x + L.px[s];
     const int* r = L.rows + L.pi[s] + nscol;
-    for (int c0 = 0; c0 < S; c0 += W) {
+    for (int c0 = cb; c0 < ce; c0 += W) {
       double* Yc = Y + c0;
       double* Ys = Yc + std::size_t(k1) * S;
       int j = nscol;
@@ -148,6 +160,41 @@ BBW_SOLVE_INLINE void solve_body(const SupernodalFactor& L, double* __restrict Y
       for (; j > 0; j -= B) backward_columns<S, W, B>(Ls, nscol, nsrow, r, Yc, Ys, j - B);
     }
   }
+}
+
+template <int S>
+BBW_SOLVE_INLINE void solve_body(const SupernodalFactor& L, double* __restrict Y) {
+  static_assert(S % kLanes == 0, "a row is a whole number of vectors");
+  forward_sweep<S>(L, L.rows, nullptr, L.nsuper, Y);
+  backward_sweep<S>(L, nullptr, L.nsuper, Y);
+}
+
+// One sweep over a list of supernodes (forward with the scatter rows `rows`, or
+// backward) for a solve split by SolvePlan, on the columns [cb, ce) of each row (multiples
+// of kLanes; the whole row, or a part carried kLanes at a time). False for a width it has
+// no body for.
+bool sweep(const SupernodalFactor& L, bool forward, const int* rows, const int* list,
+           int count, double* Y, int width, int cb, int ce) {
+  const bool whole = cb == 0 && ce == width;
+  switch (width) {
+#define BBW_SWEEP_CASE(S)                                           \
+  case S:                                                           \
+    if (whole && forward)                                           \
+      forward_sweep<S>(L, rows, list, count, Y);                    \
+    else if (whole)                                                 \
+      backward_sweep<S>(L, list, count, Y);                         \
+    else if (forward)                                               \
+      forward_sweep<S, kLanes>(L, rows, list, count, Y, cb, ce);    \
+    else                                                            \
+      backward_sweep<S, kLanes>(L, list, count, Y, cb, ce);         \
+    return true;
+    BBW_SWEEP_CASE(8)
+    BBW_SWEEP_CASE(16)
+    BBW_SWEEP_CASE(24)
+    BBW_SWEEP_CASE(32)
+#undef BBW_SWEEP_CASE
+  }
+  return false;
 }
 
 // The entry point of this instruction set: the row width as a template argument, so every

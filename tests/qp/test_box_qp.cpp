@@ -7,6 +7,7 @@
 #include <Eigen/SparseCholesky>
 #include <algorithm>
 #include <atomic>
+#include <barrier>
 #include <chrono>
 #include <limits>
 #include <memory>
@@ -31,6 +32,29 @@ SpMat chain_bilaplacian(int n, double eps) {
     if (i > 0) t.emplace_back(i, i - 1, -1.0);
     if (i + 1 < n) t.emplace_back(i, i + 1, -1.0);
   }
+  SpMat L(n, n);
+  L.setFromTriplets(t.begin(), t.end());
+  SpMat Q = L * L;
+  SpMat I(n, n);
+  I.setIdentity();
+  Q += eps * I;
+  return Q;
+}
+
+// The 5-point Laplacian of an m x m grid, squared, plus eps I: a bilaplacian whose
+// factor's tree branches (a chain's does not), so a team plan has two real parts.
+SpMat grid_bilaplacian(int m, double eps) {
+  const int n = m * m;
+  std::vector<Eigen::Triplet<double>> t;
+  for (int y = 0; y < m; ++y)
+    for (int x = 0; x < m; ++x) {
+      const int i = y * m + x;
+      t.emplace_back(i, i, 4.0);
+      if (x > 0) t.emplace_back(i, i - 1, -1.0);
+      if (x + 1 < m) t.emplace_back(i, i + 1, -1.0);
+      if (y > 0) t.emplace_back(i, i - m, -1.0);
+      if (y + 1 < m) t.emplace_back(i, i + m, -1.0);
+    }
   SpMat L(n, n);
   L.setFromTriplets(t.begin(), t.end());
   SpMat Q = L * L;
@@ -90,6 +114,9 @@ TEST(BoxQp, InvalidOptionsAreRejected) {
        [](bbw::BoxQpOptions& o, double v) { o.local_fraction = v; },
        {0.0, -0.5, 1.5, nan}},
       {"small_change", [](bbw::BoxQpOptions& o, double v) { o.small_change = v; }, {-0.1, nan}},
+      {"team_solve_min_entries",
+       [](bbw::BoxQpOptions& o, double v) { o.team_solve_min_entries = v; },
+       {-1.0, nan}},
       {"max_memory", [](bbw::BoxQpOptions& o, double v) { o.max_memory = v; }, {-1.0, inf}},
   };
   for (const Bad& c : cases)
@@ -270,6 +297,84 @@ TEST(BoxQp, ParallelAdmmGroupsAgreeWithOneLoop) {
       // So close a prediction leaves (nearly) nothing for the exact phase.
       EXPECT_LE(rb.columns[j].iterations, 2);
     }
+  }
+}
+
+// A team plan splits the tree into two parts that both carry work and a top; its solve
+// agrees with the factor's own solve to rounding, and gives the same bits for a column
+// whatever the team's size (1 or 2 threads), the batch's width and the other columns.
+TEST(BoxQp, TeamSolveAgreesWithTheSolveAndWithItself) {
+  const SpMat A = grid_bilaplacian(40, 1e-3);
+  const int n = static_cast<int>(A.rows());
+  const std::vector<int> perm = bbw::detail::fill_reducing_ordering(A);
+  std::vector<int> scratch(n, -1);
+  const bbw::detail::LowerCsc low = bbw::detail::principal_submatrix(A, perm, scratch);
+  bbw::detail::CholmodFactor f;
+  ASSERT_TRUE(f.factorize(low, 0.5));
+  if (!f.plan_team_solve()) GTEST_SKIP() << "no supernodal kernel on this machine";
+  double work[3];
+  f.team_plan_work(work);
+  EXPECT_GT(work[0], 0.0);
+  EXPECT_GT(work[1], 0.0);
+  EXPECT_GT(work[2], 0.0);
+  EXPECT_LT(std::max(work[0], work[1]), 0.8 * (work[0] + work[1] + work[2]));
+  const Eigen::MatrixXd B = Eigen::MatrixXd::Random(n, 32);
+  bbw::detail::TeamSolveState one, two;
+  f.reserve_team_solve(one);
+  f.reserve_team_solve(two);
+  for (int k : {1, 5, 8, 13, 32}) {
+    SCOPED_TRACE(k);
+    Eigen::MatrixXd X1 = B.leftCols(k), X2 = B.leftCols(k), X = B.leftCols(k);
+    f.team_solve(X1, one, 0, 1, nullptr);
+    f.solve(X);
+    EXPECT_LT((X1 - X).cwiseAbs().maxCoeff(), 1e-10 * X.cwiseAbs().maxCoeff());
+    std::barrier<> barrier(2);
+    std::thread helper([&] { f.team_solve(X2, two, 1, 2, &barrier); });
+    f.team_solve(X2, two, 0, 2, &barrier);
+    helper.join();
+    EXPECT_EQ((X2 - X1).cwiseAbs().maxCoeff(), 0.0);
+    // The first column alone: the same bits as within the batch.
+    Eigen::MatrixXd x0 = B.leftCols(1);
+    f.team_solve(x0, one, 0, 1, nullptr);
+    EXPECT_EQ((x0.col(0) - X1.col(0)).cwiseAbs().maxCoeff(), 0.0);
+  }
+}
+
+// ADMM with the team plan (forced on a small problem: its threshold at 0 entries) gives
+// the same predictions, bit for bit, on 1 or 2 threads and in one batch (a loose
+// tolerance returns them as they are: the exact phase's factorisations use BLAS threads
+// on 1 worker and not on 2, so their rounding may differ); certified at a tight one like
+// the answers without the plan, and equal to them within the certificate's reach.
+TEST(BoxQp, AdmmTeamGivesTheSameAnswersOnAnyThreadCount) {
+  const SpMat A = grid_bilaplacian(30, 1e-3);
+  const int n = static_cast<int>(A.rows()), k = 12;
+  Eigen::MatrixXd R = Eigen::MatrixXd::Zero(n, k);  // point loads, like handles
+  for (int j = 0; j < k; ++j) R((j * n) / k + 7, j) = 1e3;
+  bbw::BoxQpOptions loose = admm_options(1e-3, 300, 1e-9);
+  loose.threads = 1;
+  loose.team_solve_min_entries = 0.0;
+  const auto r1 = bbw::solve_box_qp(A, R, {}, loose);
+  bbw::BoxQpOptions two = loose;
+  two.threads = 2;
+  bbw::BoxQpOptions one_batch = two;
+  one_batch.admm_parallel_columns = false;
+  for (int j = 0; j < k; ++j) EXPECT_EQ(r1.columns[j].iterations, 0);
+  for (const auto& o : {two, one_batch}) {
+    const auto r = bbw::solve_box_qp(A, R, {}, o);
+    EXPECT_EQ(r.admm_iterations, r1.admm_iterations);
+    EXPECT_EQ((r.X - r1.X).cwiseAbs().maxCoeff(), 0.0);
+  }
+  EXPECT_GT(r1.admm_iterations, 20);
+  bbw::BoxQpOptions tight = two;
+  tight.tol = 1e-10;
+  bbw::BoxQpOptions plain = tight;
+  plain.team_solve_min_entries = std::numeric_limits<double>::infinity();
+  const auto rt = bbw::solve_box_qp(A, R, {}, tight);
+  const auto rp = bbw::solve_box_qp(A, R, {}, plain);
+  EXPECT_LT((rt.X - rp.X).cwiseAbs().maxCoeff(), 1e-6);
+  for (int j = 0; j < k; ++j) {
+    EXPECT_EQ(rt.columns[j].status, bbw::SolveStatus::converged);
+    EXPECT_LE(rt.columns[j].kkt, 1e-10);
   }
 }
 
