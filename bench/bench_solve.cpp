@@ -6,6 +6,9 @@
 //                    cholmod (CHOLMOD's own), avx2 / avx512 (ours; each the machine has);
 //                    threads:2 is two threads solving at once with the same factor, as
 //                    ADMM's batches do. bytes_per_second counts the factor read twice.
+//   solve/team/k     one planned solve (CholmodFactor::team_solve) of k right-hand sides
+//                    by one thread or both together; with threads:2 the time shown is
+//                    half a solve's wall time (both threads count the solve).
 // Every solve is checked (backward error <= 1e-12); a wrong one fails the run.
 //
 // Usage: bbw_bench [DOMAIN HANDLES | --example NAME] [--benchmark_* flags]

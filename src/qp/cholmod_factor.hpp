@@ -100,6 +100,11 @@ class SolveContext {
 struct TeamSolveState {
   std::vector<double> rows;
   double* Y = nullptr;  // 64-byte aligned, in rows
+  TeamSolveState() = default;
+  TeamSolveState(const TeamSolveState&) = delete;  // Y would point into the original
+  TeamSolveState& operator=(const TeamSolveState&) = delete;
+  TeamSolveState(TeamSolveState&&) = default;  // a moved vector keeps its storage
+  TeamSolveState& operator=(TeamSolveState&&) = default;
 };
 
 class CholmodFactor {

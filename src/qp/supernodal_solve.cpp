@@ -152,7 +152,18 @@ SolvePlan make_solve_plan(const SupernodalFactor& L) {
     work[s] = double(nscol) * nsrow;
     if (nsrow > nscol) parent[s] = owner[L.rows[L.pi[s] + nscol]];
   }
-  // Parents come after their children (the supernodes are in a topological order).
+  // Parents come after their children (CHOLMOD's supernodes are in elimination order);
+  // were they not, every supernode goes to the top, which is still a correct plan.
+  for (int s = 0; s < ns; ++s)
+    if (parent[s] >= 0 && parent[s] <= s) {
+      SolvePlan plan;
+      plan.top.resize(ns);
+      std::iota(plan.top.begin(), plan.top.end(), 0);
+      plan.top_work = std::accumulate(work.begin(), work.end(), 0.0);
+      for (int c = 0; c < L.n; ++c) plan.top_rows.push_back(c);
+      plan.forward_rows.assign(L.rows, L.rows + L.pi[ns]);
+      return plan;
+    }
   for (int s = 0; s < ns; ++s) {
     sub[s] += work[s];
     if (parent[s] >= 0) {
@@ -163,13 +174,15 @@ SolvePlan make_solve_plan(const SupernodalFactor& L) {
     }
   }
   const double total = std::accumulate(work.begin(), work.end(), 0.0);
-  // Open subtrees go to the bins, largest first to the lighter one; the heaviest is
-  // split (its root to the top) while half the top (both threads share its columns)
-  // plus the larger bin shrinks. A bounded
-  // number of splits: mesh factors' trees are balanced near the root.
+  // Open subtrees go to the bins, largest first to the lighter one; the heaviest is split
+  // (its root to the top) while the larger bin plus three quarters of the top shrinks:
+  // the two threads share the top's columns, and half the columns cost about three
+  // quarters of all of them (8 right-hand sides against 16 in bbw_bench: 68-77% on the
+  // bunny's, the fertility's and the armadillo's factors). A bounded number of splits:
+  // mesh factors' trees are balanced near the root.
   std::vector<int> open = roots, best_open;
   std::vector<char> in_top(ns, 0), best_top;
-  std::vector<int> bin_of_open, best_bins;
+  std::vector<int> best_bins;
   double top_work = 0.0, best_time = INFINITY;
   auto pack = [&](std::vector<int>& order, std::vector<int>& bins, double load[2]) {
     order = open;

@@ -484,20 +484,8 @@ TEST(BoxQp, SerialScopeRunsOpenMpRegionsWithoutATeam) {
 // the machine's best instruction set and in each one it has (an AVX-512 machine runs the
 // AVX2 variant too).
 TEST(BoxQp, SupernodalKernelMatchesCholmodSolve) {
-  const int m = 40, n = m * m;
-  std::vector<Eigen::Triplet<double>> t;
-  for (int y = 0; y < m; ++y)
-    for (int x = 0; x < m; ++x) {
-      const int i = y * m + x;
-      t.emplace_back(i, i, 4.0);
-      if (x > 0) t.emplace_back(i, i - 1, -1.0);
-      if (x + 1 < m) t.emplace_back(i, i + 1, -1.0);
-      if (y > 0) t.emplace_back(i, i - m, -1.0);
-      if (y + 1 < m) t.emplace_back(i, i + m, -1.0);
-    }
-  SpMat G(n, n);
-  G.setFromTriplets(t.begin(), t.end());
-  SpMat A = G * G;
+  const SpMat A = grid_bilaplacian(40, 0.0);
+  const int n = static_cast<int>(A.rows());
   const std::vector<int> perm = bbw::detail::fill_reducing_ordering(A);
   std::vector<int> scratch(n, -1);
   bbw::detail::CholmodFactor f;
