@@ -25,7 +25,7 @@ struct BoxQpOptions {
   // Step the columns in batches (one a worker while more than 8 are live, at most 32 each,
   // formed again every 16 steps); false: one batch of all columns on one worker. Either
   // way the workers without a batch run the exact phase of the columns done with ADMM
-  // (measured in README.md, Performance). The answers are the same bit for bit up to 32
+  // (measured in docs/performance-history.md). The answers are the same bit for bit up to 32
   // columns; past that one batch goes through CHOLMOD's solve, equal only to rounding.
   bool admm_parallel_columns = true;
   // With two workers and a factor of A + rho I of at least this many entries, the two

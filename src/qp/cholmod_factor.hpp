@@ -44,7 +44,7 @@ std::vector<int> fill_reducing_ordering(const Eigen::SparseMatrix<double>& A,
 // threads (CHOLMOD_OMP_NUM_THREADS, compiled in), whatever the core count and even inside
 // our own workers: on 2 cores that is up to 8 threads spinning and sleeping on futexes (a
 // quarter of the run in the kernel). Serial regions made the factorisations of the exact
-// phase about twice as fast, and the unconstrained baseline 1.5x (README, Performance).
+// phase about twice as fast, and the unconstrained baseline 1.5x (docs/performance-history.md).
 // The limit is OpenMP's max-active-levels, which libgomp (GCC >= 11) keeps per thread; it
 // is put back when the scope closes, so a caller's own OpenMP is untouched. Looked up at
 // run time: libgomp is CHOLMOD's dependency, not ours, and a CHOLMOD without it needs
@@ -52,7 +52,7 @@ std::vector<int> fill_reducing_ordering(const Eigen::SparseMatrix<double>& A,
 //
 // A serial region still costs libgomp a team of one and a futex wake at its end, and
 // CHOLMOD opens regions per supernode: on the circle that was about 40% of the exact
-// phase's time, and 28% of the armadillo's baseline (README, Performance). So while a scope
+// phase's time, and 28% of the armadillo's baseline (docs/performance-history.md). So while a scope
 // is open, this file's GOMP_parallel (libgomp's entry for `#pragma omp parallel`, which the
 // program exports in libgomp's place) runs the region's body on the calling thread as an
 // orphaned region of one thread, without a team. The max-active-levels setting stays for
