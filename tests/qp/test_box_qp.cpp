@@ -24,6 +24,17 @@ namespace {
 
 using SpMat = Eigen::SparseMatrix<double>;
 
+// L^2 + eps I for the n by n matrix L given by its triplets.
+SpMat squared_plus(const std::vector<Eigen::Triplet<double>>& t, int n, double eps) {
+  SpMat L(n, n);
+  L.setFromTriplets(t.begin(), t.end());
+  SpMat Q = L * L;
+  SpMat I(n, n);
+  I.setIdentity();
+  Q += eps * I;
+  return Q;
+}
+
 // A 1D bilaplacian-like SPD matrix: (D^T D)^2 + eps I on a chain of n nodes.
 SpMat chain_bilaplacian(int n, double eps) {
   std::vector<Eigen::Triplet<double>> t;
@@ -32,13 +43,7 @@ SpMat chain_bilaplacian(int n, double eps) {
     if (i > 0) t.emplace_back(i, i - 1, -1.0);
     if (i + 1 < n) t.emplace_back(i, i + 1, -1.0);
   }
-  SpMat L(n, n);
-  L.setFromTriplets(t.begin(), t.end());
-  SpMat Q = L * L;
-  SpMat I(n, n);
-  I.setIdentity();
-  Q += eps * I;
-  return Q;
+  return squared_plus(t, n, eps);
 }
 
 // The 5-point Laplacian of an m x m grid, squared, plus eps I: a bilaplacian whose
@@ -55,13 +60,7 @@ SpMat grid_bilaplacian(int m, double eps) {
       if (y > 0) t.emplace_back(i, i - m, -1.0);
       if (y + 1 < m) t.emplace_back(i, i + m, -1.0);
     }
-  SpMat L(n, n);
-  L.setFromTriplets(t.begin(), t.end());
-  SpMat Q = L * L;
-  SpMat I(n, n);
-  I.setIdentity();
-  Q += eps * I;
-  return Q;
+  return squared_plus(t, n, eps);
 }
 
 // Projected Gauss-Seidel run to a fixed point: slow, simple and independent.
