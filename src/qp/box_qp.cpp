@@ -536,7 +536,10 @@ class AdmmSchedule {
       cv_.wait(lock);
     }
   }
-  // The columns of the team's batch (member 0 alone changes them while it runs).
+  // The columns of the team's batch (member 0 alone changes them while it runs). Read
+  // without the lock: next() fills it under the lock before either member gets its task,
+  // member 1 reads it only within steps member 0 decided to take (between barriers), and
+  // next() fills it again only after member 0 has returned it, past the last barrier.
   std::vector<int>& team_batch() { return team_batch_; }
   // A batch back: the columns still live, and those done with ADMM.
   void returned(const std::vector<int>& live, const std::vector<int>& done) {

@@ -68,8 +68,9 @@ struct SolvePlan {
   int rows(int n) const { return n + 2 * static_cast<int>(top_rows.size()); }
 };
 
-// The cut that minimises top work + the larger bin's (largest-first packing of subtrees,
-// the heaviest one split further while that pays).
+// The cut that minimises 3/4 of the top's work + the larger bin's (the two threads share
+// the top's columns; largest-first packing of subtrees, the heaviest one split further
+// while that pays).
 SolvePlan make_solve_plan(const SupernodalFactor& L);
 
 // The parts of a planned solve of Y (plan.rows(L.n) rows of `width`, the buffer rows
