@@ -6,6 +6,7 @@
 
 #include <Eigen/SparseCholesky>
 #include <algorithm>
+#include <array>
 #include <atomic>
 #include <barrier>
 #include <chrono>
@@ -216,6 +217,15 @@ bbw::BoxQpOptions admm_options(double tol, int admm_iterations, double admm_tol)
   return o;
 }
 
+// The layouts a test compares with one worker's answers: two workers stepping batches
+// re-formed as columns leave ADMM, and two with one batch of all columns.
+std::array<bbw::BoxQpOptions, 2> two_worker_layouts(bbw::BoxQpOptions o) {
+  o.threads = 2;
+  bbw::BoxQpOptions one_batch = o;
+  one_batch.admm_parallel_columns = false;
+  return {o, one_batch};
+}
+
 // Each column's ADMM and exact phase depend on nothing but the column: however the
 // workers batch the columns (one worker, two with batches re-formed as columns leave ADMM,
 // or one batch of all), the answers and iteration counts are the same, bit for bit.
@@ -226,11 +236,7 @@ TEST(BoxQp, AdmmBatchingDoesNotChangeAnyColumn) {
   bbw::BoxQpOptions a = admm_options(1e-10, 300, 1e-9);
   a.threads = 1;
   const auto ra = bbw::solve_box_qp(A, R, {}, a);
-  bbw::BoxQpOptions b = a;
-  b.threads = 2;
-  bbw::BoxQpOptions c = b;
-  c.admm_parallel_columns = false;
-  for (const auto& o : {b, c}) {
+  for (const auto& o : two_worker_layouts(a)) {
     const auto r = bbw::solve_box_qp(A, R, {}, o);
     EXPECT_EQ(r.admm_iterations, ra.admm_iterations);
     EXPECT_EQ((r.X - ra.X).cwiseAbs().maxCoeff(), 0.0);
@@ -353,18 +359,15 @@ TEST(BoxQp, AdmmTeamGivesTheSameAnswersOnAnyThreadCount) {
   loose.threads = 1;
   loose.team_solve_min_entries = 0.0;
   const auto r1 = bbw::solve_box_qp(A, R, {}, loose);
-  bbw::BoxQpOptions two = loose;
-  two.threads = 2;
-  bbw::BoxQpOptions one_batch = two;
-  one_batch.admm_parallel_columns = false;
   for (int j = 0; j < k; ++j) EXPECT_EQ(r1.columns[j].iterations, 0);
-  for (const auto& o : {two, one_batch}) {
+  for (const auto& o : two_worker_layouts(loose)) {
     const auto r = bbw::solve_box_qp(A, R, {}, o);
     EXPECT_EQ(r.admm_iterations, r1.admm_iterations);
     EXPECT_EQ((r.X - r1.X).cwiseAbs().maxCoeff(), 0.0);
   }
   EXPECT_GT(r1.admm_iterations, 20);
-  bbw::BoxQpOptions tight = two;
+  bbw::BoxQpOptions tight = loose;
+  tight.threads = 2;
   tight.tol = 1e-10;
   bbw::BoxQpOptions plain = tight;
   plain.team_solve_min_entries = std::numeric_limits<double>::infinity();
