@@ -34,7 +34,7 @@ struct BoxQpOptions {
   // it). Every ADMM solve then follows that split's arithmetic, so the answers stay the
   // same bit for bit on 1 or 2 threads and in any batching, and differ from a run below
   // the threshold by rounding only. 4 M entries is 32 MB of values: below that (the hand,
-  // the circle) a team solve cost what two solves at once do (README.md, Performance).
+  // the circle) a team solve cost what two solves at once do (docs/performance-history.md).
   double team_solve_min_entries = 4e6;
   double admm_rho = 0.0;  // 0: automatic, admm_rho_scale * mean(diag A)
   // bbw() passes automatic_admm_rho_scale() (3e-3, less on large tet meshes).

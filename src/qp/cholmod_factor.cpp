@@ -210,6 +210,38 @@ SupernodalFactor supernodal_view(const cholmod_factor* L) {
   return F;
 }
 
+// Rows r0..r1-1 of the factor's order: B's rows permuted into rows of `w` values of Y (the
+// padding zero), and back.
+void rows_in(const cholmod_factor* L, const Eigen::Ref<Eigen::MatrixXd>& B, double* Y, int w,
+             int r0, int r1) {
+  const int* perm = static_cast<const int*>(L->Perm);
+  const int k = static_cast<int>(B.cols());
+  for (int i = r0; i < r1; ++i) {
+    double* y = Y + static_cast<size_t>(i) * w;
+    const int src = perm ? perm[i] : i;
+    for (int c = 0; c < k; ++c) y[c] = B(src, c);
+    for (int c = k; c < w; ++c) y[c] = 0.0;
+  }
+}
+void rows_out(const cholmod_factor* L, const double* Y, int w, int r0, int r1,
+              Eigen::Ref<Eigen::MatrixXd> B) {
+  const int* perm = static_cast<const int*>(L->Perm);
+  const int k = static_cast<int>(B.cols());
+  for (int i = r0; i < r1; ++i) {
+    const double* y = Y + static_cast<size_t>(i) * w;
+    const int dst = perm ? perm[i] : i;
+    for (int c = 0; c < k; ++c) B(dst, c) = y[c];
+  }
+}
+
+// The first 64-byte aligned element of v, which holds `need` doubles past it.
+double* aligned_rows(std::vector<double>& v, size_t need) {
+  if (v.size() < need + 8) v.resize(need + 8);
+  double* Y = v.data();
+  while (reinterpret_cast<std::uintptr_t>(Y) % 64 != 0) ++Y;
+  return Y;
+}
+
 }  // namespace
 
 // The solution and workspace arrays stay allocated between solves (cholmod_solve2
@@ -271,23 +303,11 @@ struct SolveContext::Impl {
   // padding), solved by our supernodal kernel, permuted back.
   std::vector<double> rows_work;
   void solve_rows(const cholmod_factor* L, Eigen::Ref<Eigen::MatrixXd> B, int w, SolveIsa isa) {
-    const int n = static_cast<int>(L->n), k = static_cast<int>(B.cols());
-    rows_work.resize(static_cast<size_t>(n) * w + 8);
-    double* Y = rows_work.data();
-    while (reinterpret_cast<std::uintptr_t>(Y) % 64 != 0) ++Y;
-    const int* perm = static_cast<const int*>(L->Perm);
-    for (int i = 0; i < n; ++i) {
-      double* y = Y + static_cast<size_t>(i) * w;
-      const int src = perm ? perm[i] : i;
-      for (int c = 0; c < k; ++c) y[c] = B(src, c);
-      for (int c = k; c < w; ++c) y[c] = 0.0;
-    }
+    const int n = static_cast<int>(L->n);
+    double* Y = aligned_rows(rows_work, static_cast<size_t>(n) * w);
+    rows_in(L, B, Y, w, 0, n);
     supernodal_solve(supernodal_view(L), Y, w, isa);
-    for (int i = 0; i < n; ++i) {
-      const double* y = Y + static_cast<size_t>(i) * w;
-      const int dst = perm ? perm[i] : i;
-      for (int c = 0; c < k; ++c) B(dst, c) = y[c];
-    }
+    rows_out(L, Y, w, 0, n, B);
   }
 };
 
@@ -314,11 +334,9 @@ bool CholmodFactor::plan_team_solve() {
 void CholmodFactor::reserve_team_solve(TeamSolveState& state) const {
   if (!impl_->planned)
     throw std::logic_error("CholmodFactor::reserve_team_solve before plan_team_solve");
-  const size_t need =
-      static_cast<size_t>(impl_->plan.rows(static_cast<int>(impl_->L->n))) * kMaxSolveWidth + 8;
-  if (state.rows.size() < need) state.rows.assign(need, 0.0);
-  state.Y = state.rows.data();
-  while (reinterpret_cast<std::uintptr_t>(state.Y) % 64 != 0) ++state.Y;
+  state.Y = aligned_rows(
+      state.rows,
+      static_cast<size_t>(impl_->plan.rows(static_cast<int>(impl_->L->n))) * kMaxSolveWidth);
 }
 
 void CholmodFactor::team_plan_work(double work[3]) const {
@@ -339,19 +357,13 @@ void CholmodFactor::team_solve(Eigen::Ref<Eigen::MatrixXd> B, TeamSolveState& st
   const SupernodalFactor F = supernodal_view(L);
   const SolvePlan& plan = impl_->plan;
   double* Y = state.Y;
-  const int* perm = static_cast<const int*>(L->Perm);
   auto sync = [&] {
     if (members > 1) barrier->arrive_and_wait();
   };
   // Each member permutes its share of the rows in and, at the end, out.
   const int r0 = static_cast<int>(static_cast<long>(n) * member / members);
   const int r1 = static_cast<int>(static_cast<long>(n) * (member + 1) / members);
-  for (int i = r0; i < r1; ++i) {
-    double* y = Y + static_cast<size_t>(i) * w;
-    const int src = perm ? perm[i] : i;
-    for (int c = 0; c < k; ++c) y[c] = B(src, c);
-    for (int c = k; c < w; ++c) y[c] = 0.0;
-  }
+  rows_in(L, B, Y, w, r0, r1);
   sync();
   for (int b = member; b < 2; b += members) planned_forward(F, plan, b, Y, w);
   sync();
@@ -359,11 +371,7 @@ void CholmodFactor::team_solve(Eigen::Ref<Eigen::MatrixXd> B, TeamSolveState& st
   sync();
   for (int b = member; b < 2; b += members) planned_backward(F, plan, b, Y, w);
   sync();
-  for (int i = r0; i < r1; ++i) {
-    const double* y = Y + static_cast<size_t>(i) * w;
-    const int dst = perm ? perm[i] : i;
-    for (int c = 0; c < k; ++c) B(dst, c) = y[c];
-  }
+  rows_out(L, Y, w, r0, r1, B);
   sync();
 }
 
