@@ -1,0 +1,72 @@
+// Characters: assembled triangle surfaces ("parts": body, eyes, teeth, clothes, hair
+// cards) and a skeleton, to weights at every surface vertex. One code path for `bbw rig`,
+// `bbw weights SURFACE SKELETON`, the Python module and the Blender add-on.
+//
+// What artists ship is adapted, never refused, and every adaptation is reported: parts
+// with flipped or inconsistent faces, parts that float or overlap, joints and bones partly
+// outside the skin, duplicate vertices, degenerate faces, holes. With `strict` each
+// adaptation is an InvalidInput instead.
+#pragma once
+
+#include <Eigen/Core>
+#include <string>
+#include <vector>
+
+#include "bbw/handles.hpp"
+#include "bbw/mesh.hpp"
+#include "bbw/meshing.hpp"
+#include "bbw/weights.hpp"
+
+namespace bbw {
+
+// One triangle surface of the character, in the skeleton's space.
+//   V  #V by 3 positions, F  #F by 3 indices into V (any orientation, open or closed)
+struct SurfacePart {
+  std::string name;  // for messages and the report, e.g. "mesh 'Hat' primitive 0"
+  Eigen::MatrixXd V;
+  Eigen::MatrixXi F;
+};
+
+struct CharacterOptions {
+  MeshingOptions meshing;  // domain resolution (target_elements), progress, cancellation
+  BbwOptions solve;        // solver settings (normalisation, accuracy, threads, limits)
+  // Optional grouping of the handles' weight functions (#H.num_weights() entries in
+  // [0, G)): the functions of one group are solved as one weight function whose boundary
+  // conditions are the union of theirs (e.g. a glTF joint with several child segments).
+  // Empty: every weight function is its own group (G = H.num_weights()).
+  Eigen::VectorXi groups;
+  bool strict = false;  // every adaptation below becomes an InvalidInput naming it
+};
+
+// One change made to the input so it could be bound, in words a user understands.
+struct Adaptation {
+  // "flipped_part", "joined_part", "inherited_part", "joint_clipped", "bone_clipped",
+  // "duplicate_vertices", "degenerate_faces", "open_part", "self_intersection", ...
+  std::string kind;
+  std::string message;  // e.g. "part 'eye_L' (482 vertices) touches no bone: joined ..."
+};
+
+struct CharacterTimings {  // wall seconds per stage
+  double domain = 0.0;     // surface repair, solid, tetrahedralisation
+  double boundary = 0.0;   // handles clipped and matched to the domain
+  double solve = 0.0;      // bbw()
+  double embed = 0.0;      // surface vertices located in the domain, weights interpolated
+  double total = 0.0;
+};
+
+struct CharacterWeights {
+  std::vector<Eigen::MatrixXd> W;  // per part: #V_part by G, in [0, 1], rows summing to 1
+  std::vector<Adaptation> adaptations;
+  MeshedDomain domain;  // the domain solved on and the handles as constrained (clipped)
+  BbwResult result;     // the solve on the domain (status, certificate, per-handle report)
+  CharacterTimings timings;
+};
+
+// Weights for every vertex of every part. Throws InvalidInput naming the handle when a
+// bone has no point inside the character at all, or (with strict) naming the first
+// adaptation; Cancelled when a progress callback returns false. A solve that does not
+// certify is returned with its status (result.ok() false), not thrown.
+CharacterWeights character_weights(const std::vector<SurfacePart>& parts, const Handles& H,
+                                   const CharacterOptions& opt = {});
+
+}  // namespace bbw
