@@ -1,5 +1,6 @@
 // `bbw weights`, `bbw demo` and `bbw bench weights`.
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <nlohmann/json.hpp>
@@ -30,6 +31,7 @@ nlohmann::json report_json(const Eigen::MatrixXd& V, const Eigen::MatrixXi& T, c
   j["bones"] = H.BE.rows();
   j["constrained_vertices"] = bc.b.size();
   j["normalize"] = to_string(opt.normalize);
+  j["accuracy"] = opt.accuracy;
   j["tol"] = opt.tol;
   j["threads"] = res.threads;
   j["admm_iterations"] = res.admm_iterations;
@@ -37,6 +39,10 @@ nlohmann::json report_json(const Eigen::MatrixXd& V, const Eigen::MatrixXi& T, c
   j["admm_tol"] = res.admm_tol;
   j["status"] = to_string(res.status);
   j["max_kkt"] = res.kkt;
+  // Certified: max |W - W*| <= error_bound (null where none could be certified).
+  auto finite_or_null = [](double v) { return std::isfinite(v) ? json(v) : json(nullptr); };
+  j["error_bound"] = finite_or_null(res.error_bound);
+  j["lambda_min_bound"] = res.lambda_min_bound;
   j["partition_error"] = res.partition_error;
   j["memory_estimate_bytes"] = res.memory_estimate;
   j["min_weight"] = res.W.size() ? res.W.minCoeff() : 0.0;
@@ -52,6 +58,8 @@ nlohmann::json report_json(const Eigen::MatrixXd& V, const Eigen::MatrixXi& T, c
               {"iterations", h.iterations},
               {"local_iterations", h.local_iterations},
               {"kkt", h.kkt},
+              {"error_bound", finite_or_null(h.output_error_bound)},
+              {"raw_error_bound", finite_or_null(h.error_bound)},
               {"at_lower", h.at_lower},
               {"at_upper", h.at_upper},
               {"seconds", h.seconds}};
@@ -84,9 +92,10 @@ bool certified(const BbwResult& res, const WeightsArgs& a) {
   std::fprintf(stderr, "bbw weights: %s\n", res.brief_report().c_str());
   if (res.ok()) return true;
   std::fprintf(stderr,
-               "bbw weights: error: the solver did not certify the weights (status %s, KKT "
-               "%.3g > tol %.3g); %s not written\n",
-               to_string(res.status), res.kkt, a.options.tol, a.output.c_str());
+               "bbw weights: error: the solver did not certify the weights (status %s, error "
+               "bound %.3g, accuracy %.3g; KKT %.3g, tol %.3g); %s not written\n",
+               to_string(res.status), res.error_bound, a.options.accuracy, res.kkt, a.options.tol,
+               a.output.c_str());
   return false;
 }
 
@@ -202,7 +211,7 @@ int run_demo(const DemoArgs& a) {
 int run_bench_weights(const BenchWeightsArgs& a) {
   const Rig rig = read_rig(a.domain, a.handles);
   const Domain& D = rig.file.domain;
-  double best_unc = INFINITY, best_bbw = INFINITY, max_kkt = 0.0;
+  double best_unc = INFINITY, best_bbw = INFINITY, max_kkt = 0.0, max_bound = 0.0;
   int max_iter = 0, threads = 1;
   long total_iter = 0, local_iter = 0;
   double warm = 0.0, active = 0.0;
@@ -217,6 +226,7 @@ int run_bench_weights(const BenchWeightsArgs& a) {
     const double t = res.timings.analyse + res.timings.solve;
     best_bbw = std::min(best_bbw, t);
     max_kkt = std::max(max_kkt, res.kkt);
+    max_bound = std::max(max_bound, res.error_bound);
     status = res.status;
     threads = res.threads;
     total_iter = local_iter = 0;
@@ -240,6 +250,10 @@ int run_bench_weights(const BenchWeightsArgs& a) {
                       {"threads", threads},
                       {"status", to_string(status)},
                       {"max_kkt", max_kkt},
+                      {"accuracy", a.options.accuracy},
+                      {"tol", a.options.tol},
+                      {"error_bound", std::isfinite(max_bound) ? nlohmann::json(max_bound)
+                                                               : nlohmann::json(nullptr)},
                       {"max_iterations", max_iter},
                       {"unconstrained_s", best_unc},
                       {"bbw_s", best_bbw},

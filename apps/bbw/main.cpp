@@ -23,7 +23,13 @@ void add_solver_options(CLI::App* app, BbwOptions& opt, std::string& normalize,
   app->add_option("--normalize", normalize, "partition of unity: divide | none | constraint")
       ->check(CLI::IsMember({"divide", "none", "constraint"}))
       ->capture_default_str();
-  app->add_option("--tol", opt.tol, "accepted KKT relative residual")->capture_default_str();
+  app->add_option("--accuracy", opt.accuracy,
+                  "stop each handle once its certified bound on max |w - w*| is at most this "
+                  "(0: off; docs/certificate.md)")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
+  app->add_option("--tol", opt.tol, "accepted KKT relative residual (0: off)")
+      ->capture_default_str();
   app->add_option("--max-iter", opt.max_iter, "active-set iterations per handle")
       ->capture_default_str();
   app->add_option("--threads", opt.threads, "worker threads (0: all cores)")->capture_default_str();

@@ -15,7 +15,11 @@
 namespace bbw {
 
 struct BoxQpOptions {
-  double tol = 1e-8;   // accepted KKT relative residual (see kkt_scale)
+  // A column converges when both criteria that are on hold: its KKT relative residual
+  // (see kkt_scale) is at most tol, and its certified error bound (BoxQpResult, see
+  // docs/certificate.md) is at most accuracy. 0 turns a criterion off; one must be on.
+  double tol = 1e-8;
+  double accuracy = 0.0;
   int max_iter = 200;  // active-set iterations per column
   int threads = 0;     // 0: hardware threads
   // ADMM iterations on all columns at once before the exact active-set phase (one
@@ -65,10 +69,14 @@ struct BoxQpOptions {
 
 struct BoxQpResult {
   Eigen::MatrixXd X;                  // #n by #k solutions, exactly within [0,1]
-  std::vector<HandleReport> columns;  // #k outcomes
-  double factor_nnz = 0.0;            // non-zeros of the factor of A
-  double memory_estimate = 0.0;       // estimated peak bytes of the solve
-  double seconds_analyse = 0.0;       // ordering
+  std::vector<HandleReport> columns;  // #k outcomes, each with its certified error bound
+  // Certified lower bound on lambda_min(A) the error bounds use (0: none could be
+  // certified, the bounds are infinite), and the seconds spent obtaining it.
+  double lambda_min_bound = 0.0;
+  double seconds_certify = 0.0;
+  double factor_nnz = 0.0;       // non-zeros of the factor of A
+  double memory_estimate = 0.0;  // estimated peak bytes of the solve
+  double seconds_analyse = 0.0;  // ordering
   double seconds_warm = 0.0;  // factorisation and unconstrained solve / ADMM (to its last column)
   double seconds_active_set = 0.0;  // exact phase (with ADMM: the part after ADMM's end)
   int admm_iterations = 0;          // ADMM iterations run
@@ -81,8 +89,14 @@ struct BoxQpResult {
 struct KktScale {
   Eigen::SparseMatrix<double> S;  // #m by #n
   Eigen::MatrixXd s0;             // #m by #k
+  // Optional (#m by #k): the right-hand sides are exactly R = -S^T c (R as passed is their
+  // rounded value). The error bounds then evaluate the gradient as A x + S^T c, so they
+  // hold for the problem with exact data (bbw: S = Q_bf, c = bc).
+  Eigen::MatrixXd c;
 };
 
+// Every column's HandleReport::error_bound is a certified upper bound on
+// max_i |X(i,j) - X*(i,j)|, X* the exact solution, whatever the stopping criterion.
 // Throws InvalidInput when the options are not valid (BoxQpOptions::is_valid), Error when
 // the sizes disagree or A (A + rho I) is not positive definite.
 [[nodiscard]] BoxQpResult solve_box_qp(const Eigen::SparseMatrix<double>& A,

@@ -5,6 +5,7 @@
 
 #include <Eigen/Core>
 #include <Eigen/SparseCore>
+#include <cmath>
 #include <functional>
 #include <string>
 #include <vector>
@@ -26,7 +27,12 @@ using ProgressFn = std::function<bool(double fraction, const char* stage)>;
 
 struct BbwOptions {
   Normalize normalize = Normalize::divide;
-  double tol = 1e-8;   // KKT relative residual accepted (see kkt_residual)
+  // Stopping (docs/certificate.md): a handle converges once its certified error bound
+  // (HandleReport::error_bound, max_i |w_i - w*_i|) is at most `accuracy` and, when tol > 0,
+  // its KKT relative residual (kkt_residual) is at most `tol`. 0 turns a criterion off; at
+  // least one must be on.
+  double accuracy = 1e-5;
+  double tol = 0.0;
   int max_iter = 200;  // active-set iterations per handle
   int threads = 0;     // worker threads over handles; 0: all hardware threads
   // At most this many (Anderson-accelerated) ADMM iterations on all handles at once, with
@@ -74,8 +80,8 @@ double automatic_admm_rho_scale(int simplex_vertices, double free_vertices);
 double automatic_admm_tol(int simplex_vertices);
 
 enum class SolveStatus {
-  converged,          // KKT residual <= tol
-  max_iterations,     // stopped at max_iter, residual above tol
+  converged,          // error bound <= accuracy and KKT residual <= tol (those that are on)
+  max_iterations,     // stopped at max_iter without meeting them
   numerical_failure,  // a factorisation failed (matrix not positive definite)
   cancelled,          // the progress callback returned false
   time_limit,         // BbwOptions::time_limit passed
@@ -87,9 +93,16 @@ struct HandleReport {
   int iterations = 0;        // active-set iterations (0: its prediction was certified as it is)
   int local_iterations = 0;  // of which solved on a region of the free set only
   double kkt = 0.0;          // KKT relative residual of the raw solution
-  int at_lower = 0;          // free vertices with w = 0
-  int at_upper = 0;          // free vertices with w = 1
-  double seconds = 0.0;      // wall time spent on this handle
+  // Certified upper bound on max_i |w_i - w*_i| of the raw solution w against the exact
+  // QP solution w* (for `constraint`: over all weights of the coupled problem); infinite
+  // when none could be certified (docs/certificate.md).
+  double error_bound = INFINITY;
+  // The same for the returned column of BbwResult::W: for `divide`, of the normalised
+  // weights against the normalised exact ones; otherwise equal to error_bound.
+  double output_error_bound = INFINITY;
+  int at_lower = 0;      // free vertices with w = 0
+  int at_upper = 0;      // free vertices with w = 1
+  double seconds = 0.0;  // wall time spent on this handle
 };
 
 struct BbwTimings {
@@ -106,7 +119,9 @@ struct BbwResult {
   std::vector<HandleReport> handles;            // #W per-handle outcomes (for `constraint`: one)
   SolveStatus status = SolveStatus::converged;  // worst over handles
   double kkt = 0.0;                             // max KKT residual over handles
-  double partition_error = 0.0;                 // max |sum_j W(i,j) - 1|
+  double error_bound = INFINITY;  // max over handles of output_error_bound: |W - W*| <= this
+  double lambda_min_bound = 0.0;  // certified lower bound on lambda_min(Q_ff) the bounds use
+  double partition_error = 0.0;   // max |sum_j W(i,j) - 1|
   BbwTimings timings;
   int threads = 1;               // threads actually used
   int admm_iterations = 0;       // ADMM iterations actually run
@@ -114,7 +129,8 @@ struct BbwResult {
   double admm_tol = 0.0;         // the ADMM stopping tolerance used (0: no ADMM)
   double memory_estimate = 0.0;  // estimated peak bytes of the solve (see max_memory)
   bool ok() const { return status == SolveStatus::converged; }
-  // One line for a CLI, e.g. "converged: 20 handles, max KKT 3.1e-10, 41 iterations".
+  // One line for a CLI, e.g. "converged: 20 weights on 5000 vertices, max error <= 8.1e-06
+  // (certified), max KKT 3.1e-10, max 41 iterations, 1.2 s".
   std::string brief_report() const;
 };
 

@@ -20,6 +20,7 @@
 #include <unordered_set>
 
 #include "bbw/error.hpp"
+#include "qp/certify.hpp"
 #include "qp/cholmod_factor.hpp"
 #include "qp/parallel.hpp"
 #include "qp/supernodal_solve.hpp"
@@ -78,7 +79,18 @@ struct Problem {
   const std::vector<int>& perm;   // the global ordering: perm[q] is the q-th pivot
   const detail::LowerCsc& Aperm;  // lower triangle of A(perm, perm)
   const KktScale& scale;
+  const detail::Certifier& cert;
 };
+
+// Certified bound on max_i |x_i - x*_i| for column j at the feasible x (docs/certificate.md).
+double error_bound_at(const Problem& P, int j, const Eigen::VectorXd& r, const Eigen::VectorXd& x,
+                      detail::SolveContext& context) {
+  Eigen::VectorXd g, err;
+  const bool exact = P.scale.c.cols() > j && P.scale.S.rows() > 0;
+  detail::accurate_gradient(P.A, x, &r, exact ? &P.scale.S : nullptr,
+                            exact ? P.scale.c.col(j).data() : nullptr, g, err);
+  return P.cert.max_bound(P.cert.energy_bound(detail::projected_gradient(x, g), err, context));
+}
 
 // Denominator of column j's relative residual at x.
 double scale_at(const KktScale& s, int j, const Eigen::VectorXd& x) {
@@ -123,7 +135,7 @@ int mark_rings(const Eigen::SparseMatrix<double>& A, const std::vector<int>& see
 HandleReport solve_column(const Problem& P, int j, const Eigen::VectorXd& r,
                           std::vector<char> state, Eigen::Ref<Eigen::VectorXd> x_out,
                           const BoxQpOptions& opt, detail::CholmodFactor& factor,
-                          std::vector<int>& scratch) {
+                          std::vector<int>& scratch, detail::SolveContext& context) {
   const auto t0 = Clock::now();
   const Eigen::SparseMatrix<double>& A = P.A;
   const int n = static_cast<int>(A.rows());
@@ -132,8 +144,12 @@ HandleReport solve_column(const Problem& P, int j, const Eigen::VectorXd& r,
   std::vector<int> free_list, free_pos;
   std::unordered_set<std::uint64_t> seen;
   int change_limit = n;  // shrinks when the iteration cycles
-  double best_kkt = INFINITY;
+  double best_kkt = INFINITY, best_bound = INFINITY;
   Eigen::VectorXd best = x_out;
+  // The KKT level the local-step and small-change thresholds use: tol, or when only the
+  // accuracy is asked for, the residual at which the last iterate's bound would have been
+  // the accuracy (bound and residual scale together between iterations).
+  double tol = opt.tol > 0.0 ? opt.tol : 1e-8;
   // Local steps: the region (in_region), its free vertices (in_solve), BFS work lists.
   std::vector<char> in_region(n, 0), in_solve(n, 0);
   std::vector<int> seeds, front, next;
@@ -204,11 +220,27 @@ HandleReport solve_column(const Problem& P, int j, const Eigen::VectorXd& r,
     gradient_and_rounding(A, xc, r, g, rounding);
     const double denom = scale_at(P.scale, j, xc);
     const double kkt = projected_norm(xc, g, rounding) / denom;
-    if (kkt < best_kkt) {
+    const bool kkt_ok = opt.tol <= 0.0 || kkt <= opt.tol;
+    double bound = INFINITY;
+    if (opt.accuracy > 0.0) {
+      bound = error_bound_at(P, j, r, xc, context);
+      if (opt.tol <= 0.0 && std::isfinite(bound) && bound > 0.0 && kkt > 0.0)
+        tol = std::clamp(kkt * opt.accuracy / bound, 1e-16, 1e-2);
+      if (bound < best_bound || (bound == best_bound && kkt < best_kkt)) {
+        best_bound = bound;
+        best_kkt = kkt;
+        best = xc;
+      }
+    } else if (kkt < best_kkt) {
       best_kkt = kkt;
       best = xc;
     }
-    if (kkt <= opt.tol) {
+    if (kkt_ok && (opt.accuracy <= 0.0 || bound <= opt.accuracy)) {
+      if (opt.accuracy > 0.0 && opt.tol > 0.0) {  // both on: the best is this iterate
+        best_bound = bound;
+        best_kkt = kkt;
+        best = xc;
+      }
       rep.status = SolveStatus::converged;
       break;
     }
@@ -232,7 +264,7 @@ HandleReport solve_column(const Problem& P, int j, const Eigen::VectorXd& r,
             changes.push_back({i, kLower, -x[i] * P.diag[i]});
           else if (x[i] > 1.0)
             changes.push_back({i, kUpper, (x[i] - 1.0) * P.diag[i]});
-          else if (std::abs(g[i]) - rounding[i] > opt.tol * denom)
+          else if (std::abs(g[i]) - rounding[i] > tol * denom)
             seeds.push_back(i);  // off its equation: values held by a local step
           break;
         case kLower:
@@ -247,7 +279,7 @@ HandleReport solve_column(const Problem& P, int j, const Eigen::VectorXd& r,
     // flips of weights below 1e-10 an iteration on the armadillo, which would only widen
     // the local regions.
     if (opt.small_change > 0.0) {
-      const double floor = opt.small_change * opt.tol * denom;
+      const double floor = opt.small_change * tol * denom;
       auto small = [&](const Change& c) { return c.violation < floor; };
       if (!std::all_of(changes.begin(), changes.end(), small))
         changes.erase(std::remove_if(changes.begin(), changes.end(), small), changes.end());
@@ -301,6 +333,8 @@ HandleReport solve_column(const Problem& P, int j, const Eigen::VectorXd& r,
   }
   x_out = best;
   rep.kkt = best_kkt;
+  rep.error_bound = std::isfinite(best_bound) ? best_bound : error_bound_at(P, j, r, best, context);
+  rep.output_error_bound = rep.error_bound;
   for (int i = 0; i < n; ++i) {
     rep.at_lower += best[i] == 0.0;
     rep.at_upper += best[i] == 1.0;
@@ -631,7 +665,12 @@ bool BoxQpOptions::is_valid(std::string* why) const {
     return false;
   };
   auto finite_at_least = [](double v, double lo) { return std::isfinite(v) && v >= lo; };
-  if (!(std::isfinite(tol) && tol > 0.0)) return fail("tol must be a positive number");
+  if (!(std::isfinite(tol) && tol >= 0.0))
+    return fail("tol must be a non-negative number (0: no KKT criterion)");
+  if (!(std::isfinite(accuracy) && accuracy >= 0.0))
+    return fail("accuracy must be a non-negative number (0: no error-bound criterion)");
+  if (tol == 0.0 && accuracy == 0.0)
+    return fail("tol and accuracy cannot both be 0 (no criterion)");
   if (max_iter < 1) return fail("max_iter must be at least 1");
   if (threads < 0) return fail("threads must be >= 0 (0: all hardware threads)");
   if (admm_iterations < 0) return fail("admm_iterations must be >= 0 (0: no ADMM)");
@@ -664,7 +703,9 @@ BoxQpResult solve_box_qp(const Eigen::SparseMatrix<double>& A, const Eigen::Matr
   if (A.cols() != n || R.rows() != n ||
       (kkt_scale.S.rows() > 0 &&
        (kkt_scale.S.cols() != n || kkt_scale.s0.rows() != kkt_scale.S.rows() ||
-        kkt_scale.s0.cols() != k)))
+        kkt_scale.s0.cols() != k)) ||
+      (kkt_scale.c.size() > 0 &&
+       (kkt_scale.c.rows() != kkt_scale.S.rows() || kkt_scale.c.cols() != k)))
     throw Error("solve_box_qp: inconsistent sizes");
   BoxQpResult res;
   res.X.resize(n, k);
@@ -685,7 +726,8 @@ BoxQpResult solve_box_qp(const Eigen::SparseMatrix<double>& A, const Eigen::Matr
   // blocks come from. Both hold X, X0 and the active-set labels.
   {
     const double nk = double(n) * k, F = detail::factor_bytes_for(lnz);
-    const double both = 2.0 * nk * sizeof(double) + nk;
+    // The certificate's factor of A is held throughout (and one of A - sigma I briefly).
+    const double both = 2.0 * nk * sizeof(double) + nk + F;
     const double admm_mem =
         std::clamp(std::floor(double(1 << 30) / (2.0 * nk * sizeof(double))), 0.0, 5.0);
     const double warm =
@@ -715,7 +757,13 @@ BoxQpResult solve_box_qp(const Eigen::SparseMatrix<double>& A, const Eigen::Matr
   std::vector<std::vector<int>> scratches(res.threads, std::vector<int>(n, -1));
   for (auto& f : factors) f = std::make_unique<detail::CholmodFactor>();
   const Eigen::VectorXd diag = A.diagonal();
-  const Problem P{A, diag, perm, Aperm, kkt_scale};
+  // The certificate's lambda_min bound and factor of A, shared by every column.
+  const detail::Certifier cert(A, perm, Aperm);
+  res.lambda_min_bound = cert.lambda_lb();
+  res.seconds_certify = cert.seconds();
+  std::vector<std::unique_ptr<detail::SolveContext>> cert_contexts(res.threads);
+  for (auto& c : cert_contexts) c = std::make_unique<detail::SolveContext>();
+  const Problem P{A, diag, perm, Aperm, kkt_scale, cert};
   {
     detail::CholmodFactor f;
     auto to_perm = [&](const Eigen::MatrixXd& M) {
@@ -759,7 +807,7 @@ BoxQpResult solve_box_qp(const Eigen::SparseMatrix<double>& A, const Eigen::Matr
       // KKT residual by about as much, so the exact phase leaves the far tail (a third of
       // the free vertices on the hand, 1e-30..1e-10) out of its factorisations; the
       // certificate still decides, and releases any that matter.
-      const double tail = 0.01 * opt.tol;
+      const double tail = 0.01 * (opt.accuracy > 0.0 ? opt.accuracy : opt.tol);
       auto label = [&](int j) {
         for (int q = 0; q < n; ++q) {
           const int i = perm[q];
@@ -806,7 +854,7 @@ BoxQpResult solve_box_qp(const Eigen::SparseMatrix<double>& A, const Eigen::Matr
               schedule.returned(cols, done);
             } else {
               res.columns[j] = solve_column(P, j, R.col(j), state0[j], res.X.col(j), opt,
-                                            *factors[w], scratches[w]);
+                                            *factors[w], scratches[w], *cert_contexts[w]);
               if (opt.columns_done) ++*opt.columns_done;
               schedule.exact_done();
             }
@@ -853,8 +901,8 @@ BoxQpResult solve_box_qp(const Eigen::SparseMatrix<double>& A, const Eigen::Matr
   const int old_blas = res.threads > 1 ? detail::set_blas_threads(1) : 0;
   res.X = X0.cwiseMax(0.0).cwiseMin(1.0);
   detail::parallel_for(k, res.threads, [&](int j, int w) {
-    res.columns[j] =
-        solve_column(P, j, R.col(j), state0[j], res.X.col(j), opt, *factors[w], scratches[w]);
+    res.columns[j] = solve_column(P, j, R.col(j), state0[j], res.X.col(j), opt, *factors[w],
+                                  scratches[w], *cert_contexts[w]);
     if (opt.columns_done) ++*opt.columns_done;
   });
   if (old_blas > 0) detail::set_blas_threads(old_blas);

@@ -8,7 +8,9 @@
 #include <dlfcn.h>
 
 #include <algorithm>
+#include <cmath>
 #include <cstring>
+#include <limits>
 #include <stdexcept>
 #include <string>
 
@@ -373,6 +375,49 @@ void CholmodFactor::team_solve(Eigen::Ref<Eigen::MatrixXd> B, TeamSolveState& st
   sync();
   rows_out(L, Y, w, r0, r1, B);
   sync();
+}
+
+double CholmodFactor::backward_error_bound() const {
+  const cholmod_factor* L = impl_->L;
+  if (!L || !L->is_super || !L->is_ll || L->xtype != CHOLMOD_REAL)
+    throw std::logic_error("CholmodFactor::backward_error_bound: no supernodal LL' factor");
+  const SupernodalFactor F = supernodal_view(L);
+  // u = |L|^T 1 (column sums), v = |L| u; c = most stored entries in a row.
+  std::vector<double> u(F.n, 0.0), v(F.n, 0.0);
+  std::vector<int> count(F.n, 0);
+  for (int s = 0; s < F.nsuper; ++s) {
+    const int k1 = F.super[s], ncols = F.super[s + 1] - k1;
+    const int nsrow = F.pi[s + 1] - F.pi[s];
+    const int* rows = F.rows + F.pi[s];
+    const double* x = F.x + F.px[s];
+    for (int c = 0; c < ncols; ++c) {
+      double sum = 0.0;
+      for (int r = c; r < nsrow; ++r) {
+        sum += std::abs(x[r + static_cast<size_t>(c) * nsrow]);
+        ++count[rows[r]];
+      }
+      u[k1 + c] = sum;
+    }
+  }
+  for (int s = 0; s < F.nsuper; ++s) {
+    const int k1 = F.super[s], ncols = F.super[s + 1] - k1;
+    const int nsrow = F.pi[s + 1] - F.pi[s];
+    const int* rows = F.rows + F.pi[s];
+    const double* x = F.x + F.px[s];
+    for (int c = 0; c < ncols; ++c)
+      for (int r = c; r < nsrow; ++r)
+        v[rows[r]] += std::abs(x[r + static_cast<size_t>(c) * nsrow]) * u[k1 + c];
+  }
+  double vmax = 0.0;
+  int cmax = 0;
+  for (int i = 0; i < F.n; ++i) {
+    vmax = std::max(vmax, v[i]);
+    cmax = std::max(cmax, count[i]);
+  }
+  const double unit = std::numeric_limits<double>::epsilon() / 2.0;
+  auto gamma = [&](double m) { return m * unit / (1.0 - m * unit); };
+  // The sums of non-negative terms above are themselves rounded: at most gamma_{n + c}.
+  return gamma(cmax + 1.0) * vmax * (1.0 + gamma(2.0 * F.n + 2.0 * cmax + 2.0));
 }
 
 double CholmodFactor::factor_nnz() const {

@@ -139,6 +139,12 @@ class CholmodFactor {
                   std::barrier<>* barrier) const;
   // Factor entries in the plan's two parts and its top (for tests and benchmarks).
   void team_plan_work(double work[3]) const;
+  // After a successful factorize: a bound on ||E||_2 where L L^T = A + shift I + E is what
+  // the floating-point factorisation computed, gamma_{c+1} || |L| |L|^T ||_inf (Cholesky's
+  // backward error, Higham, Accuracy and Stability of Numerical Algorithms, Thm 10.3, for any
+  // order of the inner products; c the most stored entries in a row of L), rounded up.
+  // Throws std::logic_error unless the factor is supernodal LL'.
+  double backward_error_bound() const;
   // Non-zeros of the factor.
   double factor_nnz() const;
   // Memory the factor takes, in bytes (estimate from its non-zeros).

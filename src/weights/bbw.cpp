@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <limits>
 #include <numeric>
 #include <sstream>
 #include <thread>
@@ -171,7 +172,12 @@ bool BbwOptions::is_valid(std::string* why) const {
     if (why) *why = w;
     return false;
   };
-  if (!(tol > 0.0) || !std::isfinite(tol)) return fail("tol must be a positive number");
+  if (!(tol >= 0.0) || !std::isfinite(tol))
+    return fail("tol must be a non-negative number (0: no KKT criterion)");
+  if (!(accuracy >= 0.0) || !std::isfinite(accuracy))
+    return fail("accuracy must be a non-negative number (0: no error-bound criterion)");
+  if (tol == 0.0 && accuracy == 0.0)
+    return fail("accuracy and tol cannot both be 0 (the solve would have no stopping criterion)");
   if (max_iter < 1) return fail("max_iter must be at least 1");
   if (threads < 0) return fail("threads must be >= 0 (0: all hardware threads)");
   if (admm_iterations < 0) return fail("admm_iterations must be >= 0");
@@ -195,8 +201,9 @@ std::string BbwResult::brief_report() const {
   }
   std::ostringstream os;
   os.precision(2);
-  os << to_string(status) << ": " << W.cols() << " weights on " << W.rows() << " vertices, max KKT "
-     << std::scientific << kkt << std::defaultfloat << ", max " << iters << " iterations";
+  os << to_string(status) << ": " << W.cols() << " weights on " << W.rows()
+     << " vertices, max error <= " << std::scientific << error_bound << " (certified), max KKT "
+     << kkt << std::defaultfloat << ", max " << iters << " iterations";
   if (failed) os << ", " << failed << " not converged";
   os.precision(3);
   os << ", " << timings.total << " s";
@@ -319,12 +326,15 @@ BbwResult bbw(const Eigen::MatrixXd& V, const Eigen::MatrixXi& T, const Eigen::V
     res.handles = {cr.report};
     res.status = cr.report.status;
     res.kkt = cr.report.kkt;
+    res.error_bound = cr.report.output_error_bound;
+    res.lambda_min_bound = cr.lambda_min_bound;
     res.threads = cr.threads;
     res.timings.analyse = cr.seconds_analyse;
     res.memory_estimate = cr.memory_estimate;
   } else {
     BoxQpOptions qo;
     qo.tol = opt.tol;
+    qo.accuracy = opt.accuracy;
     qo.max_iter = opt.max_iter;
     qo.threads = opt.threads;
     qo.admm_iterations = opt.admm_iterations;
@@ -339,13 +349,14 @@ BbwResult bbw(const Eigen::MatrixXd& V, const Eigen::MatrixXi& T, const Eigen::V
     qo.cancel = &cancel;
     qo.columns_done = &done;
     qo.max_memory = solver_memory;
-    KktScale scale{blocks.Qbf, blocks.Qbb * bc};
+    KktScale scale{blocks.Qbf, blocks.Qbb * bc, bc};
     const Eigen::MatrixXd R = -(blocks.Qfb * bc);
     BoxQpResult qr;
     with_progress(opt.progress, opt.time_limit, t_start, done, k, cancel, timed_out, "weights",
                   [&] { qr = solve_box_qp(blocks.Qff, R, scale, qo); });
     for (size_t q = 0; q < free_ids.size(); ++q) res.W.row(free_ids[q]) = qr.X.row(q);
     res.handles = qr.columns;
+    res.lambda_min_bound = qr.lambda_min_bound;
     res.threads = qr.threads;
     res.timings.analyse = qr.seconds_analyse;
     res.timings.warm_start = qr.seconds_warm;
@@ -361,13 +372,36 @@ BbwResult bbw(const Eigen::MatrixXd& V, const Eigen::MatrixXi& T, const Eigen::V
     for (int j = 0; j < k; ++j) {
       res.handles[j].kkt = kkt_residual(Q, res.W.col(j), fixed);
       SolveStatus s = res.handles[j].status;
-      if (s == SolveStatus::converged && res.handles[j].kkt > opt.tol)
+      if (s == SolveStatus::converged &&
+          ((opt.tol > 0.0 && res.handles[j].kkt > opt.tol) ||
+           (opt.accuracy > 0.0 && !(res.handles[j].error_bound <= opt.accuracy))))
         s = SolveStatus::max_iterations;
       res.handles[j].status = s;
       res.status = worst(res.status, s);
       res.kkt = std::max(res.kkt, res.handles[j].kkt);
     }
     if (opt.normalize == Normalize::divide) {
+      // Bounds of the normalised weights (docs/certificate.md): with e_j the raw bounds
+      // (0 at constrained vertices), E = sum_k e_k and s = sum_k w_k at a vertex,
+      //   |w_j / s - w*_j / s*| <= (e_j + (w_j / s) E) / (s - E)   when s > E,
+      // plus the rounding of the sum and the division.
+      double E = 0.0;
+      for (int j = 0; j < k; ++j) E += res.handles[j].error_bound;
+      E *= 1.0 + 2.0 * k * std::numeric_limits<double>::epsilon();
+      std::vector<double> out(k, 0.0);
+      const double round = 2.0 * (k + 2) * std::numeric_limits<double>::epsilon();
+      for (int v = 0; v < nv; ++v) {
+        const double s = res.W.row(v).sum();
+        const double Ev = fixed[v] ? 0.0 : E;
+        for (int j = 0; j < k; ++j) {
+          const double ej = fixed[v] ? 0.0 : res.handles[j].error_bound;
+          const double q = s > 0.0 ? res.W(v, j) / s : 0.0;
+          const double bound =
+              s > Ev ? (ej + q * Ev) / (s - Ev) * (1.0 + round) + round * q : INFINITY;
+          out[j] = std::max(out[j], bound);
+        }
+      }
+      for (int j = 0; j < k; ++j) res.handles[j].output_error_bound = out[j];
       for (int v = 0; v < nv; ++v) {
         const double s = res.W.row(v).sum();
         if (!(s > 0.0)) {
@@ -377,6 +411,11 @@ BbwResult bbw(const Eigen::MatrixXd& V, const Eigen::MatrixXi& T, const Eigen::V
         res.W.row(v) /= s;
       }
     }
+  }
+  if (opt.normalize != Normalize::constraint) {
+    res.error_bound = 0.0;
+    for (const HandleReport& h : res.handles)
+      res.error_bound = std::max(res.error_bound, h.output_error_bound);
   }
   res.timings.solve = seconds_since(t0) - res.timings.analyse;
   if (cancel)

@@ -10,12 +10,14 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <limits>
 #include <memory>
 #include <thread>
 #include <unordered_set>
 
 #include "bbw/error.hpp"
 #include "bbw/qp.hpp"
+#include "qp/certify.hpp"
 #include "qp/cholmod_factor.hpp"
 #include "qp/parallel.hpp"
 
@@ -61,6 +63,46 @@ std::uint64_t hash_all(const std::vector<std::vector<char>>& labels) {
   return h;
 }
 
+// Certified bound on max |W - W*| over all weights of the coupled problem at the feasible
+// X (#n by #m, rows summing to 1; docs/certificate.md): with any multiplier nu of the sums
+// (here fitted as for the KKT residual) and r_j the projected gradient of g_j - nu,
+//   sum_j ||e_j||_A^2 <= sum_j r_j^T A^-1 r_j,   |e_ij| <= ||e_j||_A / sqrt(lambda_min).
+double coupled_error_bound(const Certifier& cert, const Eigen::SparseMatrix<double>& A,
+                           const Blocks& blocks, const Eigen::MatrixXd& bc,
+                           const Eigen::MatrixXd& X, SolveContext& context) {
+  const Eigen::Index n = X.rows(), m = X.cols();
+  Eigen::MatrixXd G(n, m), Err(n, m);
+  for (Eigen::Index j = 0; j < m; ++j) {
+    const Eigen::VectorXd x = X.col(j);
+    Eigen::VectorXd g, e;
+    accurate_gradient(A, x, nullptr, &blocks.Qbf, bc.col(j).data(), g, e);
+    G.col(j) = g;
+    Err.col(j) = e;
+  }
+  const double eps = std::numeric_limits<double>::epsilon();
+  for (Eigen::Index i = 0; i < n; ++i) {
+    double nu = 0.0;
+    int cnt = 0;
+    for (Eigen::Index j = 0; j < m; ++j)
+      if (X(i, j) > 0.0) {
+        nu += G(i, j);
+        ++cnt;
+      }
+    nu = cnt ? nu / cnt : G.row(i).minCoeff();
+    for (Eigen::Index j = 0; j < m; ++j) {
+      G(i, j) -= nu;
+      Err(i, j) += eps * std::abs(G(i, j));
+    }
+  }
+  double sum = 0.0;
+  for (Eigen::Index j = 0; j < m; ++j) {
+    const Eigen::VectorXd x = X.col(j), g = G.col(j), e = Err.col(j);
+    const double energy = cert.energy_bound(projected_gradient(x, g), e, context);
+    sum += energy * energy;
+  }
+  return cert.max_bound(std::sqrt(sum * (1.0 + 2.0 * (m + 2) * eps)) * (1.0 + 2.0 * eps));
+}
+
 }  // namespace
 
 CoupledResult solve_coupled(const Eigen::SparseMatrix<double>& Q, const Blocks& blocks,
@@ -99,13 +141,21 @@ CoupledResult solve_coupled(const Eigen::SparseMatrix<double>& Q, const Blocks& 
   // against 89 s, README); the exact phase takes the caller's local steps.
   BoxQpOptions qo;
   qo.tol = opt.tol;
+  qo.accuracy = opt.accuracy;
   qo.max_iter = opt.max_iter;
   qo.threads = opt.threads;
   qo.admm_iterations = 0;
   qo.local_rings = opt.local_rings;
   qo.cancel = &cancel;
   qo.max_memory = max_memory;
-  const BoxQpResult start = solve_box_qp(A, R, KktScale{blocks.Qbf, blocks.Qbb * bc}, qo);
+  const BoxQpResult start = solve_box_qp(A, R, KktScale{blocks.Qbf, blocks.Qbb * bc, bc}, qo);
+  // The coupled problem's certificate (its own factor of A; the start's is gone).
+  std::vector<int> cert_scratch(n, -1);
+  const LowerCsc Aperm = principal_submatrix(A, perm, cert_scratch);
+  const Certifier cert(A, perm, Aperm);
+  SolveContext cert_context;
+  res.lambda_min_bound = cert.lambda_lb();
+  double best_bound = INFINITY;
   res.threads = start.threads;
   res.seconds_analyse = start.seconds_analyse;
   res.memory_estimate = std::max(res.memory_estimate, start.memory_estimate);
@@ -225,11 +275,20 @@ CoupledResult solve_coupled(const Eigen::SparseMatrix<double>& Q, const Blocks& 
     for (int i = 0; i < n; ++i) Xc.row(i) /= Xc.row(i).sum();
     Xc = Xc.cwiseMin(1.0);
     const double kkt = kkt_residual_coupled(Q, assemble(Xc), fixed);
-    if (kkt < best_kkt) {
+    const bool kkt_ok = opt.tol <= 0.0 || kkt <= opt.tol;
+    double bound = INFINITY;
+    if (opt.accuracy > 0.0 && kkt_ok)
+      bound = coupled_error_bound(cert, A, blocks, bc, Xc, cert_context);
+    if (opt.accuracy > 0.0 ? (bound < best_bound || (bound == best_bound && kkt < best_kkt))
+                           : kkt < best_kkt) {
       best_kkt = kkt;
+      best_bound = bound;
       best = Xc;
     }
-    if (kkt <= opt.tol) {
+    if (kkt_ok && (opt.accuracy <= 0.0 || bound <= opt.accuracy)) {
+      best_kkt = kkt;
+      best_bound = bound;
+      best = Xc;
       res.report.status = SolveStatus::converged;
       break;
     }
@@ -267,6 +326,10 @@ CoupledResult solve_coupled(const Eigen::SparseMatrix<double>& Q, const Blocks& 
   if (cancel) res.report.status = SolveStatus::cancelled;
   res.X = best;
   res.report.kkt = best_kkt;
+  res.report.error_bound = std::isfinite(best_bound)
+                               ? best_bound
+                               : coupled_error_bound(cert, A, blocks, bc, best, cert_context);
+  res.report.output_error_bound = res.report.error_bound;
   for (int j = 0; j < m; ++j)
     for (int i = 0; i < n; ++i) {
       res.report.at_lower += best(i, j) == 0.0;

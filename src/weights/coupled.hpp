@@ -12,8 +12,9 @@
 namespace bbw::detail {
 
 struct CoupledResult {
-  Eigen::MatrixXd X;  // #free by #W
-  HandleReport report;
+  Eigen::MatrixXd X;    // #free by #W
+  HandleReport report;  // error_bound: the coupled problem's, over all weights
+  double lambda_min_bound = 0.0;
   int threads = 1;
   double seconds_analyse = 0.0;
   double memory_estimate = 0.0;  // estimated peak bytes

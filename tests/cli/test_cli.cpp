@@ -54,7 +54,11 @@ TEST_F(Cli, WeightsWritesDmatAndReport) {
   const nlohmann::json j = nlohmann::json::parse(f);
   EXPECT_EQ(j["status"], "converged");
   EXPECT_EQ(j["per_handle"].size(), 3u);
-  EXPECT_LE(j["max_kkt"].get<double>(), 1e-8);
+  // The default stop: every handle's certified error bound within --accuracy 1e-5.
+  EXPECT_LE(j["error_bound"].get<double>(), 1e-5);
+  EXPECT_EQ(j["accuracy"].get<double>(), 1e-5);
+  for (const auto& h : j["per_handle"]) EXPECT_LE(h["error_bound"].get<double>(), 1e-5);
+  EXPECT_TRUE(j.contains("max_kkt"));
   EXPECT_EQ(j["vertices"], 451);
   EXPECT_TRUE(j["timings"].contains("total_s"));
 }

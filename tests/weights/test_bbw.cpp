@@ -37,8 +37,10 @@ std::vector<char> fixed_mask(int nv, const Eigen::VectorXi& b) {
   return f;
 }
 
-// Bounds, interpolation, certificates: what every raw solution must satisfy.
-void expect_certified(const Solved& s, double tol = 1e-8) {
+// Bounds, interpolation, certificates: what every raw solution must satisfy. At the
+// default options (accuracy 1e-5, no KKT criterion) each handle's certified error bound is
+// within the accuracy and its reported KKT residual is the definition's.
+void expect_certified(const Solved& s, double accuracy = bbw::BbwOptions().accuracy) {
   const auto& W = s.res.W;
   ASSERT_EQ(W.rows(), s.ex.V.rows());
   ASSERT_EQ(W.cols(), s.ex.H.num_weights());
@@ -52,9 +54,12 @@ void expect_certified(const Solved& s, double tol = 1e-8) {
       bbw::bilaplacian(bbw::cotmatrix(s.ex.V, s.ex.T), bbw::massmatrix(s.ex.V, s.ex.T));
   const auto fixed = fixed_mask(static_cast<int>(W.rows()), s.bc.b);
   for (Eigen::Index j = 0; j < W.cols(); ++j) {
-    EXPECT_LE(bbw::kkt_residual(Q, W.col(j), fixed), tol) << "weight " << j;
-    EXPECT_LE(s.res.handles[j].kkt, tol);
+    EXPECT_LE(s.res.handles[j].error_bound, accuracy) << "weight " << j;
+    EXPECT_EQ(s.res.handles[j].output_error_bound, s.res.handles[j].error_bound);
+    EXPECT_EQ(bbw::kkt_residual(Q, W.col(j), fixed), s.res.handles[j].kkt) << "weight " << j;
   }
+  EXPECT_LE(s.res.error_bound, accuracy);
+  EXPECT_GT(s.res.lambda_min_bound, 0.0);
 }
 
 TEST(Bbw, RawWeightsAreCertifiedOnTheBar) {
@@ -204,7 +209,8 @@ TEST(Bbw, ConstraintModeIsCertifiedAndCloseToDivide) {
   const Eigen::SparseMatrix<double> Q =
       bbw::bilaplacian(bbw::cotmatrix(c.ex.V, c.ex.T), bbw::massmatrix(c.ex.V, c.ex.T));
   const auto fixed = fixed_mask(static_cast<int>(c.res.W.rows()), c.bc.b);
-  EXPECT_LE(bbw::kkt_residual_coupled(Q, c.res.W, fixed), 1e-8);
+  EXPECT_LE(c.res.error_bound, bbw::BbwOptions().accuracy);
+  EXPECT_EQ(bbw::kkt_residual_coupled(Q, c.res.W, fixed), c.res.kkt);
   // The coupled solution is a different problem's answer, but close (the paper: ~0.015;
   // measured here 0.0195).
   EXPECT_LT((c.res.W - d.res.W).cwiseAbs().maxCoeff(), 0.05);
@@ -277,9 +283,11 @@ struct RealCase {
   bbw::BoundaryConditions bc;
   bbw::BbwResult res;
   Eigen::SparseMatrix<double> Q;
+  double accuracy = 0.0;
 };
 
-RealCase solve_real(const std::string& domain, const std::string& handles, Normalize n) {
+RealCase solve_real(const std::string& domain, const std::string& handles, Normalize n,
+                    double accuracy = bbw::BbwOptions().accuracy, double tol = 0.0) {
   RealCase c;
   const bbw::DomainFile f = bbw::read_domain(data(domain));
   c.D = f.domain;
@@ -288,7 +296,10 @@ RealCase solve_real(const std::string& domain, const std::string& handles, Norma
   c.bc = bbw::boundary_conditions(c.D.V, c.D.T, H);
   bbw::BbwOptions opt;
   opt.normalize = n;
+  opt.accuracy = accuracy;
+  opt.tol = tol;
   c.res = bbw::bbw(c.D.V, c.D.T, c.bc.b, c.bc.bc, opt);
+  c.accuracy = accuracy;
   c.Q = bbw::bilaplacian(bbw::cotmatrix(c.D.V, c.D.T), bbw::massmatrix(c.D.V, c.D.T));
   return c;
 }
@@ -296,8 +307,13 @@ RealCase solve_real(const std::string& domain, const std::string& handles, Norma
 void expect_real_certified(const RealCase& c) {
   EXPECT_TRUE(c.res.ok()) << c.res.brief_report();
   const auto fixed = fixed_mask(static_cast<int>(c.D.V.rows()), c.bc.b);
-  for (Eigen::Index j = 0; j < c.res.W.cols(); ++j)
-    EXPECT_LE(bbw::kkt_residual(c.Q, c.res.W.col(j), fixed), 1e-8) << "weight " << j;
+  for (Eigen::Index j = 0; j < c.res.W.cols(); ++j) {
+    if (c.accuracy > 0.0) {
+      EXPECT_LE(c.res.handles[j].error_bound, c.accuracy) << "weight " << j;
+    }
+    EXPECT_LT(c.res.handles[j].error_bound, INFINITY) << "weight " << j;
+    EXPECT_EQ(bbw::kkt_residual(c.Q, c.res.W.col(j), fixed), c.res.handles[j].kkt);
+  }
   EXPECT_GE(c.res.W.minCoeff(), 0.0);
   EXPECT_LE(c.res.W.maxCoeff(), 1.0);
   for (Eigen::Index q = 0; q < c.bc.b.size(); ++q)
@@ -306,17 +322,27 @@ void expect_real_certified(const RealCase& c) {
 
 TEST(HeavyBbw, CircleMatchesLibiglReference) {
   if (!have("planar/circle.obj")) GTEST_SKIP() << "shared data not found at " << data("");
-  const RealCase c = solve_real("planar/circle.obj", "planar/circle-points.tgf", Normalize::none);
+  // At accuracy 1e-7 every handle certifies within 1e-7, and so close to libigl's answer.
+  const RealCase c =
+      solve_real("planar/circle.obj", "planar/circle-points.tgf", Normalize::none, 1e-7);
   expect_real_certified(c);
   const Eigen::MatrixXd ref = bbw::read_dmat(data("reference/circle-libigl-raw.dmat"));
   ASSERT_EQ(ref.rows(), c.res.W.rows());
   ASSERT_EQ(ref.cols(), c.res.W.cols());
-  EXPECT_LT((ref - c.res.W).cwiseAbs().maxCoeff(), 1e-6);
+  EXPECT_LT((ref - c.res.W).cwiseAbs().maxCoeff(), 1e-7);
+}
+
+TEST(HeavyBbw, HandCertifiesAccuracy1e7) {
+  if (!have("rigs/hand.mesh")) GTEST_SKIP() << "shared data not found at " << data("");
+  const RealCase c = solve_real("rigs/hand.mesh", "rigs/hand.tgf", Normalize::none, 1e-7);
+  expect_real_certified(c);
+  EXPECT_LE(c.res.error_bound, 1e-7);
 }
 
 TEST(HeavyBbw, HandIsCertified) {
   if (!have("rigs/hand.mesh")) GTEST_SKIP() << "shared data not found at " << data("");
-  const RealCase c = solve_real("rigs/hand.mesh", "rigs/hand.tgf", Normalize::none);
+  // On the KKT criterion alone (tol 1e-8): the local steps' regression.
+  const RealCase c = solve_real("rigs/hand.mesh", "rigs/hand.tgf", Normalize::none, 0.0, 1e-8);
   expect_real_certified(c);
   // ADMM's prediction leaves a few dozen violated equations a handle (2-24 here), which
   // local steps finish: most handles need no factorisation of their whole free set (15
