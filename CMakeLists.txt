@@ -36,7 +36,7 @@ endif()
 
 # Core library: mesh, io, fem, qp, weights, render. No global state, no printing.
 file(GLOB BBW_CORE_SOURCES CONFIGURE_DEPENDS src/*/*.cpp)
-list(FILTER BBW_CORE_SOURCES EXCLUDE REGEX "/src/(meshing|copyleft)/")
+list(FILTER BBW_CORE_SOURCES EXCLUDE REGEX "/src/(meshing|copyleft|character)/")
 add_library(bbw_core STATIC ${BBW_CORE_SOURCES})
 target_include_directories(bbw_core PUBLIC include PRIVATE src ${CHOLMOD_INCLUDE_DIR} ${STB_INCLUDE_DIR})
 target_link_libraries(bbw_core PUBLIC Eigen3::Eigen Threads::Threads
@@ -51,7 +51,7 @@ find_library(TETGEN_LIBRARY tet REQUIRED)
 find_path(TETGEN_INCLUDE_DIR tetgen.h REQUIRED)
 file(GLOB BBW_CDT2_SOURCES CONFIGURE_DEPENDS src/copyleft/cdt2/*.cpp)
 file(GLOB BBW_TETGEN_SOURCES CONFIGURE_DEPENDS src/copyleft/tetgen/*.cpp)
-file(GLOB BBW_MESHING_SOURCES CONFIGURE_DEPENDS src/meshing/*.cpp)
+file(GLOB BBW_MESHING_SOURCES CONFIGURE_DEPENDS src/meshing/*.cpp src/character/*.cpp)
 set(BBW_MESHING_TARGETS)
 if(BBW_CDT2_SOURCES)
   add_library(bbw_cdt2 STATIC ${BBW_CDT2_SOURCES})

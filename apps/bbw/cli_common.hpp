@@ -46,6 +46,8 @@ class ProgressBar {
 // (OBJ, OFF, PLY, STL); a tet mesh is used as it is, and so is a planar triangle mesh unless
 // `remesh_planar` (then its outline is meshed).
 bool needs_meshing(const std::string& path, bool remesh_planar);
+// True when path is a non-planar triangle surface (OBJ, OFF, PLY, STL): the character path.
+bool is_surface_3d(const std::string& path);
 struct MeshedRig {
   MeshedDomain meshed;          // the domain, its handles (in its dimension) and the report
   BoundaryConditions bc;        // on meshed.domain

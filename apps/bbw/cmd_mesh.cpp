@@ -33,6 +33,10 @@ bool needs_meshing(const std::string& path, bool remesh_planar) {
   return !is_planar(read_triangle_mesh(path).V);
 }
 
+bool is_surface_3d(const std::string& path) {
+  return is_triangle_mesh_ext(lower_ext(path)) && !is_planar(read_triangle_mesh(path).V);
+}
+
 MeshedRig mesh_rig(const std::string& shape_path, const std::string& handles_path,
                    const MeshingOptions& opt) {
   MeshedRig rig;

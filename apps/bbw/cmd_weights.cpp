@@ -4,6 +4,7 @@
 #include <filesystem>
 #include <nlohmann/json.hpp>
 
+#include "bbw/character.hpp"
 #include "bbw/error.hpp"
 #include "bbw/examples.hpp"
 #include "bbw/render.hpp"
@@ -92,9 +93,78 @@ bool certified(const BbwResult& res, const WeightsArgs& a) {
 
 }  // namespace
 
-// DOMAIN is a shape: mesh it, solve on the domain, write one row per vertex of the user's
-// shape (interpolated from the domain element containing it).
+// DOMAIN is a 3D triangle surface: the character path (bbw::character_weights) binds it,
+// adapting what it must and saying so; one row per vertex of the surface.
+static int run_weights_character(const WeightsArgs& a) {
+  const TriMesh m = read_triangle_mesh(a.domain);
+  const Handles H = read_handles(a.handles);
+  validate_handles(H, a.handles);
+  std::vector<SurfacePart> parts(1);
+  parts[0].name = std::filesystem::path(a.domain).filename().string();
+  parts[0].V = m.V;
+  parts[0].F = m.F;
+  CharacterOptions co;
+  co.meshing = a.meshing;
+  co.solve = a.options;
+  co.strict = a.strict;
+  CharacterWeights cw;
+  {
+    ProgressBar bar;
+    co.meshing.progress = bar.fn();
+    co.solve.progress = bar.fn();
+    try {
+      cw = character_weights(parts, H, co);
+    } catch (const InvalidInput& err) {
+      throw InvalidInput(a.handles + " in " + a.domain + ": " + err.what());
+    }
+  }
+  const Domain& D = cw.domain.domain;
+  std::fprintf(stderr, "bbw weights: %s\n", meshing_brief(cw.domain.report, 3).c_str());
+  constexpr size_t kShown = 20;
+  for (size_t i = 0; i < cw.adaptations.size() && i < kShown; ++i)
+    std::fprintf(stderr, "bbw weights: adapted (%s): %s\n", cw.adaptations[i].kind.c_str(),
+                 cw.adaptations[i].message.c_str());
+  if (cw.adaptations.size() > kShown)
+    std::fprintf(stderr, "bbw weights: ... and %zu more adaptations (all in --report)\n",
+                 cw.adaptations.size() - kShown);
+  if (!cw.adaptations.empty())
+    std::fprintf(stderr, "bbw weights: %zu adaptations made (--strict refuses them instead)\n",
+                 cw.adaptations.size());
+  const CharacterTimings& t = cw.timings;
+  std::fprintf(stderr,
+               "bbw weights: stages: domain %.2f s, boundary %.2f s, solve %.2f s, embed %.2f s, "
+               "total %.2f s\n",
+               t.domain, t.boundary, t.solve, t.embed, t.total);
+  if (!a.domain_out.empty()) write_domain(a.domain_out, D, 0.0);
+  const BbwResult& res = cw.result;
+  const Eigen::MatrixXd& W = cw.W[0];
+  if (!a.report.empty()) {
+    nlohmann::json j = report_json(D.V, D.T, H, cw.bc, a.options, res);
+    j["meshing"] = meshing_json(cw.domain.report);
+    nlohmann::json ads = nlohmann::json::array();
+    for (const Adaptation& x : cw.adaptations)
+      ads.push_back({{"kind", x.kind}, {"message", x.message}});
+    j["adaptations"] = ads;
+    j["stages"] = {{"domain_s", t.domain},
+                   {"boundary_s", t.boundary},
+                   {"solve_s", t.solve},
+                   {"embed_s", t.embed},
+                   {"total_s", t.total}};
+    j["output_rows"] = W.rows();
+    j["output_rows_are"] = "the shape's vertices";
+    write_file_atomic(a.report, j.dump(2) + "\n");
+  }
+  if (!certified(res, a)) return kNotConverged;
+  write_weights(a.output, W, a.binary);
+  std::fprintf(stderr, "bbw weights: wrote %ld x %ld weights (one row per vertex of the shape)\n",
+               static_cast<long>(W.rows()), static_cast<long>(W.cols()));
+  return kOk;
+}
+
+// DOMAIN is a 2D shape: mesh it, solve on the domain, write one row per vertex of the
+// user's shape (interpolated from the domain element containing it).
 static int run_weights_meshed(const WeightsArgs& a) {
+  if (is_surface_3d(a.domain)) return run_weights_character(a);
   MeshingOptions mo = a.meshing;
   MeshedRig rig;
   {

@@ -17,6 +17,7 @@ struct WeightsArgs {
   std::string domain_out;  // save the meshed domain (.mesh / .obj)
   bool remesh = false;     // mesh a planar triangle mesh's outline instead of using it
   MeshingOptions meshing;
+  bool strict = false;  // 3D surfaces: every adaptation of the character path is an error
 };
 int run_weights(const WeightsArgs& a);
 

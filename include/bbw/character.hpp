@@ -12,6 +12,7 @@
 #include <string>
 #include <vector>
 
+#include "bbw/boundary_conditions.hpp"
 #include "bbw/handles.hpp"
 #include "bbw/mesh.hpp"
 #include "bbw/meshing.hpp"
@@ -57,8 +58,9 @@ struct CharacterTimings {  // wall seconds per stage
 struct CharacterWeights {
   std::vector<Eigen::MatrixXd> W;  // per part: #V_part by G, in [0, 1], rows summing to 1
   std::vector<Adaptation> adaptations;
-  MeshedDomain domain;  // the domain solved on and the handles as constrained (clipped)
-  BbwResult result;     // the solve on the domain (status, certificate, per-handle report)
+  MeshedDomain domain;    // the domain solved on and the handles as constrained (clipped)
+  BoundaryConditions bc;  // on domain.domain: #b constrained vertices, #b by G values
+  BbwResult result;       // the solve on the domain (status, certificate, per-handle report)
   CharacterTimings timings;
 };
 

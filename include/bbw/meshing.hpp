@@ -56,7 +56,11 @@ struct MeshingOptions {
   int target_elements = 0;    // wanted element count when no max area/volume (0: default,
                               // 5,000 triangles in 2D, 50,000 tets in 3D)
   bool force_robust = false;  // 3D: always take the winding-number path
-  ProgressFn progress;        // optional; returning false cancels (throws Cancelled)
+  // 3D: a connected component of the domain that holds no handle is removed (a note each
+  // in the report) instead of being an InvalidInput (the character path binds such parts
+  // by their nearest bound point).
+  bool drop_unbound_components = false;
+  ProgressFn progress;  // optional; returning false cancels (throws Cancelled)
 };
 
 struct MeshingReport {
@@ -100,11 +104,13 @@ Eigen::VectorXd winding_number(const Eigen::MatrixXd& V, const Eigen::MatrixXi& 
 
 // Where each point of P (#P by dim) lies in the domain: element index and barycentric
 // coordinates (#P by dim+1, summing to 1). Points outside by at most snap_tol (relative to
-// the domain's bounding-box diagonal) snap to the nearest element; farther points throw
-// InvalidInput naming the point.
+// the domain's bounding-box diagonal; infinity: any distance) snap to the nearest point of
+// the domain; farther points throw InvalidInput naming the point. Both searches are
+// spatial grids (elements, boundary facets), not scans.
 struct Embedding {
   Eigen::VectorXi element;
   Eigen::MatrixXd bary;
+  Eigen::VectorXd distance;  // #P: how far outside the domain each point was (0: inside)
 };
 Embedding embed_points(const Domain& domain, const Eigen::MatrixXd& P, double snap_tol = 1e-3);
 // Interpolates per-vertex values W (#domain.V by k) at the embedded points: #P by k.

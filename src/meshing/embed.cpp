@@ -3,8 +3,11 @@
 // outside.
 #include <Eigen/Dense>
 #include <algorithm>
+#include <array>
 #include <cmath>
+#include <memory>
 #include <sstream>
+#include <tuple>
 
 #include "bbw/error.hpp"
 #include "bbw/meshing.hpp"
@@ -16,6 +19,7 @@ namespace {
 using Vec = Eigen::VectorXd;
 
 // Closest point to p on segment [a, b].
+template <class Vec>
 Vec closest_on_segment(const Vec& p, const Vec& a, const Vec& b) {
   const Vec d = b - a;
   const double dd = d.squaredNorm();
@@ -25,6 +29,7 @@ Vec closest_on_segment(const Vec& p, const Vec& a, const Vec& b) {
 
 // Closest point to p on triangle (a, b, c) in any dimension (Ericson, Real-Time Collision
 // Detection 5.1.5).
+template <class Vec>
 Vec closest_on_triangle(const Vec& p, const Vec& a, const Vec& b, const Vec& c) {
   const Vec ab = b - a, ac = c - a, ap = p - a;
   const double d1 = ab.dot(ap), d2 = ac.dot(ap);
@@ -121,38 +126,221 @@ class ElementGrid {
 };
 
 // Barycentric coordinates of p in element e (dim + 1 values summing to 1).
-Vec barycentric(const Domain& D, int e, const Vec& p) {
-  const int dim = D.dim();
-  Eigen::MatrixXd A(dim, dim);
-  const Vec v0 = D.V.row(D.T(e, 0)).transpose();
-  for (int k = 1; k <= dim; ++k) A.col(k - 1) = D.V.row(D.T(e, k)).transpose() - v0;
-  const Vec x = A.partialPivLu().solve(p - v0);
-  Vec w(dim + 1);
+template <int Dim>
+Eigen::Matrix<double, Dim + 1, 1> barycentric(const Domain& D, int e,
+                                              const Eigen::Matrix<double, Dim, 1>& p) {
+  Eigen::Matrix<double, Dim, Dim> A;
+  const Eigen::Matrix<double, Dim, 1> v0 = D.V.row(D.T(e, 0)).transpose();
+  for (int k = 1; k <= Dim; ++k) A.col(k - 1) = D.V.row(D.T(e, k)).transpose() - v0;
+  const Eigen::Matrix<double, Dim, 1> x = A.partialPivLu().solve(p - v0);
+  Eigen::Matrix<double, Dim + 1, 1> w;
   w(0) = 1.0 - x.sum();
-  w.tail(dim) = x;
+  w.template tail<Dim>() = x;
   return w;
 }
 
-// Closest point to p on element e.
-Vec closest_on_element(const Domain& D, int e, const Vec& p) {
-  auto v = [&](int k) -> Vec { return D.V.row(D.T(e, k)).transpose(); };
-  if (D.dim() == 2) {
-    if (barycentric(D, e, p).minCoeff() >= 0.0) return p;
-    Vec best = closest_on_segment(p, v(0), v(1));
-    for (const auto& [i, j] : {std::pair{1, 2}, std::pair{2, 0}}) {
-      const Vec c = closest_on_segment(p, v(i), v(j));
-      if ((c - p).squaredNorm() < (best - p).squaredNorm()) best = c;
+// Boundary facets of the domain (triangles in 3D, edges in 2D) with the element owning
+// each, in a uniform grid over their boxes: the nearest point of the domain to a point
+// outside it lies on one of them.
+template <int Dim>
+class BoundaryGrid {
+ public:
+  using P = Eigen::Matrix<double, Dim, 1>;
+  explicit BoundaryGrid(const Domain& D) : D_(D) {
+    // Facets used by one element: sort the sorted corner tuples.
+    struct Facet {
+      std::array<int, Dim> v;
+      int element, opposite;
+    };
+    std::vector<Facet> all;
+    all.reserve(static_cast<size_t>(D.T.rows() * (Dim + 1)));
+    for (Eigen::Index e = 0; e < D.T.rows(); ++e)
+      for (int skip = 0; skip <= Dim; ++skip) {
+        Facet f{};
+        int n = 0;
+        for (int k = 0; k <= Dim; ++k)
+          if (k != skip) f.v[static_cast<size_t>(n++)] = D.T(e, k);
+        std::sort(f.v.begin(), f.v.end());
+        f.element = static_cast<int>(e);
+        f.opposite = skip;
+        all.push_back(f);
+      }
+    std::sort(all.begin(), all.end(), [](const Facet& a, const Facet& b) { return a.v < b.v; });
+    for (size_t i = 0; i < all.size();) {
+      size_t j = i + 1;
+      while (j < all.size() && all[j].v == all[i].v) ++j;
+      if (j == i + 1) {
+        facets_.push_back(all[i].v);
+        owner_.push_back(all[i].element);
+      }
+      i = j;
     }
-    return best;
+    lo_ = P::Constant(INFINITY);
+    hi_ = P::Constant(-INFINITY);
+    double size = 0.0;
+    for (const auto& f : facets_) {
+      for (int v : f) {
+        lo_ = lo_.cwiseMin(D.V.row(v).transpose());
+        hi_ = hi_.cwiseMax(D.V.row(v).transpose());
+      }
+      size += (D.V.row(f[0]) - D.V.row(f[1])).norm();
+    }
+    if (facets_.empty()) return;
+    // Cells about two facets across.
+    cell_ =
+        std::max(2.0 * size / static_cast<double>(facets_.size()), (hi_ - lo_).maxCoeff() / 512.0);
+    cell_ = std::max(cell_, 1e-300);
+    long cells = 1;
+    for (int c = 0; c < Dim; ++c) {
+      n_[c] = std::max(1L, static_cast<long>(std::ceil((hi_(c) - lo_(c)) / cell_)) + 1);
+      cells *= n_[c];
+    }
+    start_.assign(static_cast<size_t>(cells + 1), 0);
+    for (int pass = 0; pass < 2; ++pass) {
+      std::vector<long> fill;
+      if (pass == 1) {
+        for (size_t i = 1; i < start_.size(); ++i) start_[i] += start_[i - 1];
+        items_.resize(static_cast<size_t>(start_.back()));
+        fill.assign(start_.begin(), start_.end() - 1);
+      }
+      for (size_t f = 0; f < facets_.size(); ++f) {
+        P flo = P::Constant(INFINITY), fhi = -flo;
+        for (int v : facets_[f]) {
+          flo = flo.cwiseMin(D.V.row(v).transpose());
+          fhi = fhi.cwiseMax(D.V.row(v).transpose());
+        }
+        for_cells(flo, fhi, [&](long cell) {
+          if (pass == 0)
+            ++start_[static_cast<size_t>(cell + 1)];
+          else
+            items_[static_cast<size_t>(fill[static_cast<size_t>(cell)]++)] = static_cast<int>(f);
+        });
+      }
+    }
+    stamp_.assign(facets_.size(), 0);
   }
-  if (barycentric(D, e, p).minCoeff() >= 0.0) return p;
-  static constexpr int kFaces[4][3] = {{1, 2, 3}, {0, 3, 2}, {0, 1, 3}, {0, 2, 1}};
-  Vec best = closest_on_triangle(p, v(1), v(2), v(3));
-  for (int f = 1; f < 4; ++f) {
-    const Vec c = closest_on_triangle(p, v(kFaces[f][0]), v(kFaces[f][1]), v(kFaces[f][2]));
-    if ((c - p).squaredNorm() < (best - p).squaredNorm()) best = c;
+
+  // The nearest point of the boundary to p within max_dist: (owning element, point,
+  // distance), element -1 when there is none that close. Search boxes double from one
+  // cell: a facet within r of p meets the box [p - r, p + r], so the first box whose
+  // half-width covers the best distance found has seen the nearest facet.
+  std::tuple<int, P, double> nearest(const P& p, double max_dist) {
+    if (facets_.empty()) return {-1, p, INFINITY};
+    ++round_;
+    int best = -1;
+    double best_d2 = INFINITY;
+    P best_c = p;
+    const double outside = (lo_ - p).cwiseMax(p - hi_).cwiseMax(0.0).norm();
+    for (double r = outside + cell_;; r *= 2.0) {
+      const double rr = std::min(r, max_dist);
+      for_cells(p.array() - rr, p.array() + rr, [&](long cell) {
+        for (long i = start_[static_cast<size_t>(cell)]; i < start_[static_cast<size_t>(cell + 1)];
+             ++i) {
+          const int f = items_[static_cast<size_t>(i)];
+          if (stamp_[static_cast<size_t>(f)] == round_) continue;
+          stamp_[static_cast<size_t>(f)] = round_;
+          const P c = closest(f, p);
+          const double d2 = (c - p).squaredNorm();
+          if (d2 < best_d2) {
+            best_d2 = d2;
+            best_c = c;
+            best = f;
+          }
+        }
+      });
+      if (best >= 0 && std::sqrt(best_d2) <= rr) break;
+      if (rr >= max_dist) break;
+      if (r > 4.0 * ((hi_ - lo_).norm() + outside + cell_)) break;  // saw every facet
+    }
+    if (best < 0 || std::sqrt(best_d2) > max_dist) return {-1, p, INFINITY};
+    return {owner_[static_cast<size_t>(best)], best_c, std::sqrt(best_d2)};
   }
-  return best;
+
+ private:
+  P closest(int f, const P& p) const {
+    const auto& v = facets_[static_cast<size_t>(f)];
+    auto at = [&](int k) -> P { return D_.V.row(v[static_cast<size_t>(k)]).transpose(); };
+    if constexpr (Dim == 2)
+      return closest_on_segment<P>(p, at(0), at(1));
+    else
+      return closest_on_triangle<P>(p, at(0), at(1), at(2));
+  }
+  template <class Fn>
+  void for_cells(const P& lo, const P& hi, Fn fn) const {
+    long a[3] = {0, 0, 0}, b[3] = {0, 0, 0};
+    for (int c = 0; c < Dim; ++c) {
+      if (hi(c) < lo_(c) - cell_ || lo(c) > hi_(c) + cell_) return;
+      a[c] = std::clamp(static_cast<long>(std::floor((lo(c) - lo_(c)) / cell_)), 0L, n_[c] - 1);
+      b[c] = std::clamp(static_cast<long>(std::floor((hi(c) - lo_(c)) / cell_)), 0L, n_[c] - 1);
+    }
+    for (long z = a[2]; z <= b[2]; ++z)
+      for (long y = a[1]; y <= b[1]; ++y)
+        for (long x = a[0]; x <= b[0]; ++x) fn(x + n_[0] * (y + (Dim == 3 ? n_[1] * z : 0)));
+  }
+  const Domain& D_;
+  std::vector<std::array<int, Dim>> facets_;
+  std::vector<int> owner_;
+  P lo_, hi_;
+  double cell_ = 1.0;
+  long n_[3] = {1, 1, 1};
+  std::vector<long> start_;
+  std::vector<int> items_;
+  std::vector<unsigned> stamp_;
+  unsigned round_ = 0;
+};
+
+template <int Dim>
+Embedding embed(const Domain& D, const Eigen::MatrixXd& Pts, double snap_tol) {
+  using P = Eigen::Matrix<double, Dim, 1>;
+  using B = Eigen::Matrix<double, Dim + 1, 1>;
+  const ElementGrid grid(D);
+  const double diag = (D.V.colwise().maxCoeff() - D.V.colwise().minCoeff()).norm();
+  const double snap = std::isinf(snap_tol) ? INFINITY : snap_tol * diag;
+  std::unique_ptr<BoundaryGrid<Dim>> boundary;  // built at the first point outside
+  // Inside tolerance on barycentric coordinates: rounding, not geometry.
+  constexpr double kInside = -1e-12;
+  Embedding E;
+  E.element.resize(Pts.rows());
+  E.bary.resize(Pts.rows(), Dim + 1);
+  E.distance = Eigen::VectorXd::Zero(Pts.rows());
+  for (Eigen::Index i = 0; i < Pts.rows(); ++i) {
+    const P p = Pts.row(i).transpose();
+    if (!p.allFinite())
+      throw InvalidInput("embed_points: point " + std::to_string(i) + " is not finite");
+    int found = -1;
+    B best_w;
+    const Vec pv = p;
+    grid.for_elements(pv, pv, [&](int e) {
+      if (found >= 0) return;
+      const B w = barycentric<Dim>(D, e, p);
+      if (w.minCoeff() >= kInside) {
+        found = e;
+        best_w = w;
+      }
+    });
+    if (found < 0) {
+      // Snap: the nearest point of the domain's boundary within the snap distance.
+      if (!boundary) boundary = std::make_unique<BoundaryGrid<Dim>>(D);
+      const auto [e, c, d] = boundary->nearest(p, snap);
+      if (e < 0) {
+        std::ostringstream s;
+        s << "embed_points: point " << i << " (" << Pts.row(i)
+          << ") lies outside the domain, farther than the snap tolerance " << snap << " ("
+          << snap_tol << " of the domain's diagonal)";
+        throw InvalidInput(s.str());
+      }
+      found = e;
+      best_w = barycentric<Dim>(D, found, c);
+      E.distance(i) = d;
+    }
+    // Rounding can leave a coordinate at -1e-13: clamp so interpolated values stay in the
+    // range of the corners' values.
+    best_w = best_w.cwiseMax(0.0);
+    best_w /= best_w.sum();
+    E.element(i) = found;
+    E.bary.row(i) = best_w.transpose();
+  }
+  return E;
 }
 
 }  // namespace
@@ -169,65 +357,7 @@ Embedding embed_points(const Domain& D, const Eigen::MatrixXd& P, double snap_to
     throw InvalidInput("embed_points: points have " + std::to_string(P.cols()) +
                        " columns, the domain " + std::to_string(dim));
   if (!(snap_tol >= 0.0)) throw InvalidInput("embed_points: snap_tol must be non-negative");
-  const ElementGrid grid(D);
-  const double diag = (D.V.colwise().maxCoeff() - D.V.colwise().minCoeff()).norm();
-  const double snap = snap_tol * diag;
-  // Inside tolerance on barycentric coordinates: rounding, not geometry.
-  constexpr double kInside = -1e-12;
-  Embedding E;
-  E.element.resize(P.rows());
-  E.bary.resize(P.rows(), dim + 1);
-  for (Eigen::Index i = 0; i < P.rows(); ++i) {
-    const Vec p = P.row(i).transpose();
-    if (!p.allFinite())
-      throw InvalidInput("embed_points: point " + std::to_string(i) + " is not finite");
-    int found = -1;
-    Vec best_w;
-    double best_min = -INFINITY;
-    grid.for_elements(p, p, [&](int e) {
-      if (found >= 0) return;
-      const Vec w = barycentric(D, e, p);
-      const double m = w.minCoeff();
-      if (m >= kInside) {
-        found = e;
-        best_w = w;
-      } else if (m > best_min) {
-        best_min = m;
-      }
-    });
-    if (found < 0) {
-      // Snap: the nearest element within the snap distance.
-      double best_d2 = INFINITY;
-      Vec best_c;
-      const Vec r = Vec::Constant(dim, snap);
-      grid.for_elements(p - r, p + r, [&](int e) {
-        const Vec c = closest_on_element(D, e, p);
-        const double d2 = (c - p).squaredNorm();
-        if (d2 < best_d2) {
-          best_d2 = d2;
-          best_c = c;
-          found = e;
-        }
-      });
-      if (found < 0 || std::sqrt(best_d2) > snap) {
-        std::ostringstream s;
-        s << "embed_points: point " << i << " (" << P.row(i) << ") lies outside the domain";
-        if (found >= 0) s << " by " << std::sqrt(best_d2);
-        s << ", farther than the snap tolerance " << snap << " (" << snap_tol
-          << " of the domain's diagonal)";
-        throw InvalidInput(s.str());
-      }
-      best_w = barycentric(D, found, best_c).cwiseMax(0.0);
-      best_w /= best_w.sum();
-    }
-    // Rounding can leave a coordinate at -1e-13: clamp so interpolated values stay in the
-    // range of the corners' values.
-    best_w = best_w.cwiseMax(0.0);
-    best_w /= best_w.sum();
-    E.element(i) = found;
-    E.bary.row(i) = best_w.transpose();
-  }
-  return E;
+  return dim == 2 ? embed<2>(D, P, snap_tol) : embed<3>(D, P, snap_tol);
 }
 
 Eigen::MatrixXd interpolate(const Domain& D, const Embedding& E, const Eigen::MatrixXd& W) {

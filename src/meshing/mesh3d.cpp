@@ -15,7 +15,7 @@
 #include "bbw/error.hpp"
 #include "bbw/meshing.hpp"
 #include "copyleft/tetgen/tetgen.hpp"
-#include "meshing/winding_number_tree.hpp"
+#include "meshing/solid.hpp"
 
 namespace bbw {
 
@@ -205,7 +205,10 @@ int find_root(std::vector<int>& parent, int x) {
 
 // Every sample must be a domain vertex, and every connected component of the domain must
 // hold one; throws InvalidInput naming the handle or the component.
-void check_domain(const Domain& D, const std::vector<Sample>& samples, const std::string& method) {
+// With drop_unbound, components holding no sample are removed from D instead (one note
+// each in *notes).
+void check_domain(Domain& D, const std::vector<Sample>& samples, const std::string& method,
+                  bool drop_unbound, std::vector<std::string>* notes) {
   std::unordered_map<Vec3, int, Vec3Hash, Vec3Eq> at;
   at.reserve(static_cast<size_t>(D.V.rows()));
   for (Eigen::Index v = 0; v < D.V.rows(); ++v)
@@ -234,6 +237,19 @@ void check_domain(const Domain& D, const std::vector<Sample>& samples, const std
     auto& e = untouched.try_emplace(r, 0L, Vec3::Zero()).first->second;
     ++e.first;
     for (int k = 0; k < 4; ++k) e.second += D.V.row(D.T(t, k)).transpose() / 4.0;
+  }
+  if (!untouched.empty() && drop_unbound) {
+    std::vector<int> keep;
+    for (Eigen::Index t = 0; t < D.T.rows(); ++t)
+      if (touched[static_cast<size_t>(find_root(parent, D.T(t, 0)))])
+        keep.push_back(static_cast<int>(t));
+    for (const auto& [r, info] : untouched)
+      notes->push_back("dropped a component of the domain that touches no handle (" +
+                       std::to_string(info.first) + " tets around " +
+                       fmt_point(info.second / static_cast<double>(info.first)) + ")");
+    const Domain full = D;
+    D = compact(full.V, full.T, keep);
+    return;
   }
   if (!untouched.empty()) {
     std::vector<int> roots;
@@ -299,7 +315,10 @@ MeshedDomain mesh_surface_3d(const Eigen::MatrixXd& V_in, const Eigen::MatrixXi&
   if (!(diag > 0.0)) throw InvalidInput("mesh_surface_3d: the surface has zero extent");
 
   // The shape the handles must lie in: the surface, or a closed cage that encloses it.
-  const detail::WindingNumberTree surface_wn(V_in, F, kBeta);
+  // Inside/outside by the union of the components' solids: no face orientation matters.
+  int ncomp = 0;
+  const std::vector<int> comp = detail::face_components(F, V_in.rows(), &ncomp);
+  const detail::Solid surface_wn(V_in, F, comp, kBeta);
   Eigen::MatrixXi CF = H.CF;
   bool cage_domain = false;
   Eigen::MatrixXd Vcage;
@@ -312,12 +331,13 @@ MeshedDomain mesh_surface_3d(const Eigen::MatrixXd& V_in, const Eigen::MatrixXi&
       cage_domain = cage_wn.evaluate(V_in).minCoeff() > 0.5;
     }
   }
-  std::unique_ptr<detail::WindingNumberTree> cage_tree;
+  std::unique_ptr<detail::Solid> cage_tree;
   if (cage_domain) {
-    cage_tree = std::make_unique<detail::WindingNumberTree>(Vcage, CF, kBeta);
+    cage_tree = std::make_unique<detail::Solid>(
+        Vcage, CF, std::vector<int>(static_cast<size_t>(CF.rows()), 0), kBeta);
     rep.notes.push_back("the closed cage encloses the surface: the domain is the cage's interior");
   }
-  const detail::WindingNumberTree& shape_wn = cage_domain ? *cage_tree : surface_wn;
+  const detail::Solid& shape_wn = cage_domain ? *cage_tree : surface_wn;
   const Eigen::MatrixXd& shape_V = cage_domain ? Vcage : V_in;
 
   // Volume of the shape: exact for a clean closed surface, else by the winding number on a
@@ -537,7 +557,7 @@ MeshedDomain mesh_surface_3d(const Eigen::MatrixXd& V_in, const Eigen::MatrixXi&
         "vertices are domain vertices where a kept tet uses them)");
   }
   progress(opt, 0.9, "meshing");
-  check_domain(out.domain, samples, rep.method);
+  check_domain(out.domain, samples, rep.method, opt.drop_unbound_components, &rep.notes);
   out.handles = H;
   rep.vertices = out.domain.V.rows();
   rep.elements = out.domain.T.rows();

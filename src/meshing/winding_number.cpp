@@ -207,7 +207,7 @@ Eigen::VectorXd WindingNumberTree::evaluate(const Eigen::MatrixXd& Q) const {
       for (long i = s; i < std::min(nq, s + kChunk); ++i) {
         const Eigen::Vector3d q = Q.row(i).transpose();
         w(i) = value(q, beta2_ > 0.0);
-        if (beta2_ > 0.0 && std::abs(w(i) - 0.5) < 0.15) w(i) = value(q, false);
+        if (beta2_ > 0.0 && std::abs(std::abs(w(i)) - 0.5) < 0.15) w(i) = value(q, false);
       }
   };
   std::vector<std::thread> pool;
