@@ -1,8 +1,11 @@
 // The subcommands of `bbw`, each a function of its parsed arguments returning an exit code.
 #pragma once
 
+#include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
+
+#include "bbw/boundary_conditions.hpp"
 
 #include "bbw/meshing.hpp"
 #include "bbw/weights.hpp"
@@ -19,6 +22,14 @@ struct WeightsArgs {
   MeshingOptions meshing;
 };
 int run_weights(const WeightsArgs& a);
+
+// Shared by `weights` and `demo` (defined in cmd_weights.cpp): the solve with a progress
+// bar on a terminal, and the JSON report of a solve (sizes, statuses, KKT, timings).
+BbwResult solve_with_progress(const Eigen::MatrixXd& V, const Eigen::MatrixXi& T,
+                              const BoundaryConditions& bc, BbwOptions opt);
+nlohmann::json report_json(const Eigen::MatrixXd& V, const Eigen::MatrixXi& T, const Handles& H,
+                           const BoundaryConditions& bc, const BbwOptions& opt,
+                           const BbwResult& res);
 
 // `bbw mesh SHAPE HANDLES -o domain.mesh|.obj`
 struct MeshArgs {
