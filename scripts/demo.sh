@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # The main job: builds bbw (Release) and computes weights on the bundled example,
-# writing out/demo/ (weights, report, a PNG contact sheet of the weights).
+# writing out/demo/: the weights, a report, pictures of the weights (weights.png) and of the
+# shape posed by them (deform.png), the posed meshes and a glTF animation.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/deps.sh

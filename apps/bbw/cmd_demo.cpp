@@ -1,10 +1,17 @@
-// `bbw demo`: the bundled example's weights, and its shape posed by them.
+// `bbw demo`: a bundled example's weights, and its shape posed by them (pictures of the
+// weights and of the poses, the posed meshes, a glTF animation of the bones).
 #include <cstdio>
 #include <filesystem>
 
+#include <string>
+#include <vector>
+
 #include "bbw/error.hpp"
 #include "bbw/examples.hpp"
+#include "bbw/gltf.hpp"
+#include "bbw/mesh.hpp"
 #include "bbw/render.hpp"
+#include "bbw/skinning.hpp"
 #include "cli_common.hpp"
 #include "commands.hpp"
 
@@ -42,9 +49,67 @@ int run_demo(const DemoArgs& a) {
     labels.push_back(weight_name(ex.H, j));
   }
   write_png(dir + "weights.png", contact_sheet(tiles, labels, 4));
-  std::printf("wrote %sdomain.obj, %sweights.dmat (%d x %d), %sreport.json, %sweights.png\n",
-              dir.c_str(), dir.c_str(), static_cast<int>(res.W.rows()),
-              static_cast<int>(res.W.cols()), dir.c_str(), dir.c_str());
+  std::vector<std::string> wrote = {"domain.obj", "weights.dmat", "report.json", "weights.png"};
+  if (ex.T.cols() != 3) wrote.erase(wrote.begin());
+
+  // The deformation: the rest shape and each of the example's poses, posed by linear blend
+  // skinning with these weights, coloured by the blended handle colours, handles drawn.
+  std::vector<Eigen::MatrixXd> shapes = {ex.V};
+  for (const ExamplePose& pose : ex.poses) shapes.push_back(lbs(ex.V, res.W, pose.T, a.threads));
+  const View view = fit_view(shapes, 320, 320);
+  const Eigen::MatrixXd palette = handle_colors(static_cast<int>(res.W.cols()));
+  const Eigen::MatrixXd colours = blend_colors(res.W, palette);
+  std::vector<Image> frames;
+  std::vector<std::string> names = {"rest"};
+  for (std::size_t i = 0; i < shapes.size(); ++i) {
+    Image frame = render_colors(shapes[i], F, colours, view);
+    draw_handles(frame, ex.H, i == 0 ? Pose{} : ex.poses[i - 1].T, palette, view);
+    frames.push_back(std::move(frame));
+    if (i == 0) continue;
+    const std::string& name = ex.poses[i - 1].name;
+    names.push_back(name);
+    Eigen::MatrixXd P3 = Eigen::MatrixXd::Zero(shapes[i].rows(), 3);
+    P3.leftCols(shapes[i].cols()) = shapes[i];
+    write_obj(dir + "posed_" + name + ".obj", P3, F);
+    wrote.push_back("posed_" + name + ".obj");
+  }
+  write_png(dir + "deform.png",
+            contact_sheet(frames, names, static_cast<int>(frames.size()), false));
+  wrote.push_back("deform.png");
+
+  // The same poses as a glTF animation (rest, each pose, rest; a second apart) where the
+  // rig has bones: glTF animates the bone joints' rotations.
+  bool bone_poses = ex.H.BE.rows() > 0 && !ex.poses.empty();
+  for (const ExamplePose& pose : ex.poses)
+    bone_poses =
+        bone_poses && pose.bone_rotations.size() == static_cast<std::size_t>(ex.H.BE.rows());
+  if (bone_poses) {
+    GltfAnimation anim;
+    anim.name = "poses";
+    const std::vector<Eigen::Quaterniond> rest(ex.H.BE.rows(), Eigen::Quaterniond::Identity());
+    anim.rotations.push_back(rest);
+    for (const ExamplePose& pose : ex.poses) anim.rotations.push_back(pose.bone_rotations);
+    anim.rotations.push_back(rest);
+    for (std::size_t k = 0; k < anim.rotations.size(); ++k) anim.times.push_back(double(k));
+    GltfExportOptions gopt;
+    gopt.animations.push_back(anim);
+    gopt.mesh_name = ex.name;
+    if (ex.T.cols() == 3) {
+      write_gltf_skin(dir + "animation.glb", ex.V, F, res.W, ex.H, gopt);
+    } else {
+      const BoundarySurface S = boundary_surface(ex.T);
+      write_gltf_skin(dir + "animation.glb", ex.V(S.vertices, Eigen::all), S.F,
+                      res.W(S.vertices, Eigen::all), ex.H, gopt);
+    }
+    wrote.push_back("animation.glb");
+    if (ex.H.P.size() > 0)
+      std::fprintf(stderr,
+                   "bbw demo: animation.glb animates the bones; its point handles stay at rest "
+                   "(the pictures move them too)\n");
+  }
+  std::string list;
+  for (const std::string& f : wrote) list += (list.empty() ? "" : ", ") + dir + f;
+  std::printf("wrote %s\n", list.c_str());
   return kOk;
 }
 

@@ -127,7 +127,8 @@ int main(int argc, char** argv) {
   add_meshing_options(mesh, ma.meshing);
 
   DemoArgs da;
-  CLI::App* demo = app.add_subcommand("demo", "weights on a bundled example, with a picture");
+  CLI::App* demo = app.add_subcommand(
+      "demo", "a bundled example's weights and its shape posed by them (pictures, meshes, glTF)");
   demo->add_option("-o,--output", da.out_dir, "output folder")->capture_default_str();
   demo->add_option("--example", da.example, "example name")
       ->check(CLI::IsMember(example_names()))

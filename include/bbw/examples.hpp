@@ -38,6 +38,14 @@
 //       bar vertex v. Handles: vertical bones "left", "middle", "right" through the 2D
 //       handles, spanning the full thickness (bottom -> top). With weights constant along z,
 //       the 3D problem reduces to the 2D one: use it to check that both paths agree.
+//
+// Each example also carries a few poses that show it deforming (what `bbw demo` draws):
+//   gingerbread: "wave" (left hand turned 70 degrees up about its shoulder, head tilted),
+//       "kick" (right leg kicked out 55 degrees, knee bent, arms out),
+//       "squat" (knees out, feet under, both hands up).
+//   bar: "bend" (the ends up and turned, the middle down), "stretch" (the ends pulled out).
+//   bar3d: "twist" (the end bones turned 40 degrees about the bar's axis, opposite ways),
+//       "curl" (the end bones tilted 25 degrees about y, the ends lift out of the plane).
 #pragma once
 
 #include <Eigen/Core>
@@ -45,16 +53,29 @@
 #include <vector>
 
 #include "bbw/handles.hpp"
+#include "bbw/pose.hpp"
 
 namespace bbw {
 
+// A named pose of an example's handles.
+//   bone_rotations  #BE rotations, each relative to its parent bone about its rest parent
+//                   joint (forward_kinematics' convention); empty when the rig has no bones
+//   T               one transform per weight function (handle order): bone entries are
+//                   forward_kinematics(H, bone_rotations), point handles carry their own
+struct ExamplePose {
+  std::string name;
+  std::vector<Eigen::Quaterniond> bone_rotations;
+  Pose T;
+};
+
 struct Example {
   std::string name;
-  std::string description;  // one line
-  double h = 0.0;           // grid spacing
-  Eigen::MatrixXd V;        // #V by dim vertex positions (dim 2 or 3)
-  Eigen::MatrixXi T;        // #T by dim+1 triangles (2D) or tetrahedra (3D), 0-based
-  Handles H;                // in dim dimensions, every handle named
+  std::string description;         // one line
+  double h = 0.0;                  // grid spacing
+  Eigen::MatrixXd V;               // #V by dim vertex positions (dim 2 or 3)
+  Eigen::MatrixXi T;               // #T by dim+1 triangles (2D) or tetrahedra (3D), 0-based
+  Handles H;                       // in dim dimensions, every handle named
+  std::vector<ExamplePose> poses;  // a few poses showing the shape deform (see above)
 };
 
 // The known example names; the first is the default.

@@ -12,6 +12,7 @@
 #include <numbers>
 
 #include "bbw/error.hpp"
+#include "bbw/pose.hpp"
 
 namespace bbw {
 namespace {
@@ -299,6 +300,30 @@ void set_points(Handles& H, const std::vector<GridPoint>& points, double h, int 
   }
 }
 
+// A rotation by `degrees` about the z axis through the 2D point c.
+Eigen::Affine3d turn_about(double degrees, const Eigen::Vector2d& c) {
+  const Eigen::Vector3d c3(c.x(), c.y(), 0.0);
+  return Eigen::Translation3d(c3) *
+         Eigen::AngleAxisd(degrees * std::numbers::pi / 180.0, Eigen::Vector3d::UnitZ()) *
+         Eigen::Translation3d(-c3);
+}
+
+Eigen::Quaterniond about_axis(double degrees, const Eigen::Vector3d& axis) {
+  return Eigen::Quaterniond(Eigen::AngleAxisd(degrees * std::numbers::pi / 180.0, axis));
+}
+
+// A pose from relative bone rotations (#BE) and point handle transforms (#P).
+ExamplePose make_pose(const std::string& name, const Handles& H, std::vector<Eigen::Quaterniond> dQ,
+                      const std::vector<Eigen::Affine3d>& points) {
+  ExamplePose pose;
+  pose.name = name;
+  pose.T = H.BE.rows() > 0 ? forward_kinematics(H, dQ)
+                           : Pose(H.num_weights(), Eigen::Affine3d::Identity());
+  for (std::size_t j = 0; j < points.size(); ++j) pose.T[j] = points[j];
+  pose.bone_rotations = std::move(dQ);
+  return pose;
+}
+
 constexpr double kCoarse = 0.02;  // the gingerbread's grid spacing at refine 1
 constexpr double kSnap = 0.3;     // an edge's crossing this close (in its length) snaps its end
 
@@ -333,6 +358,30 @@ Example gingerbread(int refine) {
   ex.H.BE << 3, 4, 3, 5, 3, 8, 5, 6, 6, 7, 8, 9, 9, 10;
   ex.H.names = {"head",      "left hand",  "right hand", "spine",       "left hip",
                 "right hip", "left thigh", "left shin",  "right thigh", "right shin"};
+  // Poses: arms turn about their shoulders (coarse (+-6, 10)) and the head about the neck;
+  // bones in order spine, left hip, right hip, left thigh, left shin, right thigh, right
+  // shin (positive degrees turn counter-clockwise; the legs point down).
+  const Eigen::Vector2d left_shoulder(-6 * kCoarse, 10 * kCoarse),
+      right_shoulder(6 * kCoarse, 10 * kCoarse), neck = ex.H.C.row(4).transpose();
+  const Eigen::Vector3d z = Eigen::Vector3d::UnitZ();
+  auto bones = [&](double lt, double ls, double rt, double rs) {
+    return std::vector<Eigen::Quaterniond>{Eigen::Quaterniond::Identity(),
+                                           Eigen::Quaterniond::Identity(),
+                                           Eigen::Quaterniond::Identity(),
+                                           about_axis(lt, z),
+                                           about_axis(ls, z),
+                                           about_axis(rt, z),
+                                           about_axis(rs, z)};
+  };
+  ex.poses.push_back(make_pose(
+      "wave", ex.H, bones(0, 0, 0, 0),
+      {turn_about(-12, neck), turn_about(-70, left_shoulder), turn_about(10, right_shoulder)}));
+  ex.poses.push_back(make_pose(
+      "kick", ex.H, bones(-8, 0, 55, -35),
+      {turn_about(8, neck), turn_about(25, left_shoulder), turn_about(30, right_shoulder)}));
+  ex.poses.push_back(make_pose("squat", ex.H, bones(-30, 45, 30, -45),
+                               {Eigen::Affine3d::Identity(), turn_about(-55, left_shoulder),
+                                turn_about(55, right_shoulder)}));
   return ex;
 }
 
@@ -354,6 +403,18 @@ Example bar(int refine) {
   set_points(ex.H, {{-hi, 0}, {0, 0}, {hi, 0}}, ex.h, 2);
   ex.H.P = Eigen::Vector3i(0, 1, 2);
   ex.H.names = {"left", "middle", "right"};
+  const Eigen::Vector2d left = ex.H.C.row(0).transpose(), right = ex.H.C.row(2).transpose();
+  auto moved = [](const Eigen::Affine3d& A, double dx, double dy) {
+    return Eigen::Translation3d(dx, dy, 0.0) * A;
+  };
+  ex.poses.push_back(make_pose(
+      "bend", ex.H, {},
+      {moved(turn_about(25, left), 0, 0.5), Eigen::Affine3d(Eigen::Translation3d(0, -0.3, 0)),
+       moved(turn_about(-25, right), 0, 0.5)}));
+  ex.poses.push_back(
+      make_pose("stretch", ex.H, {},
+                {Eigen::Affine3d(Eigen::Translation3d(-0.5, 0, 0)), Eigen::Affine3d::Identity(),
+                 Eigen::Affine3d(Eigen::Translation3d(0.5, 0, 0))}));
   return ex;
 }
 
@@ -373,6 +434,11 @@ Example bar3d(int refine) {
   ex.H.BE.resize(3, 2);
   ex.H.BE << 0, 1, 2, 3, 4, 5;
   ex.H.names = {"left", "middle", "right"};
+  // Each bone is a root turning about its bottom joint.
+  const Eigen::Vector3d x = Eigen::Vector3d::UnitX(), y = Eigen::Vector3d::UnitY();
+  const Eigen::Quaterniond still = Eigen::Quaterniond::Identity();
+  ex.poses.push_back(make_pose("twist", ex.H, {about_axis(40, x), still, about_axis(-40, x)}, {}));
+  ex.poses.push_back(make_pose("curl", ex.H, {about_axis(25, y), still, about_axis(-25, y)}, {}));
   return ex;
 }
 

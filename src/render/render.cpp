@@ -7,6 +7,7 @@
 #include <array>
 #include <cmath>
 #include <limits>
+#include <map>
 #include <numbers>
 
 #include "bbw/error.hpp"
@@ -61,25 +62,66 @@ Eigen::Matrix3d view_rotation() {
       .toRotationMatrix();
 }
 
+// Smooth shading normals per face corner of triangles F on view-space positions P (#V by
+// 3): the area-weighted normals of the faces around the corner's vertex that meet this
+// face at less than the crease angle, so curved surfaces shade smoothly and sharp edges (a
+// box's) stay crisp. #F by 9 (three corners' x y z). O(sum of degree^2).
+Eigen::MatrixXd smooth_corner_normals(const Eigen::MatrixXd& P, const Eigen::MatrixXi& F) {
+  Eigen::MatrixXd face_normals(F.rows(), 3);
+  for (Eigen::Index f = 0; f < F.rows(); ++f) {
+    const Eigen::Vector3d a = P.row(F(f, 0)), b = P.row(F(f, 1)), c = P.row(F(f, 2));
+    face_normals.row(f) = (b - a).cross(c - a).transpose();
+  }
+  std::vector<std::vector<Eigen::Index>> faces_at(P.rows());
+  for (Eigen::Index f = 0; f < F.rows(); ++f)
+    for (int k = 0; k < 3; ++k) faces_at[F(f, k)].push_back(f);
+  Eigen::MatrixXd corner_normals = Eigen::MatrixXd::Zero(F.rows(), 9);
+  for (Eigen::Index f = 0; f < F.rows(); ++f) {
+    const Eigen::Vector3d nf = face_normals.row(f).normalized();
+    for (int k = 0; k < 3; ++k) {
+      Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+      for (Eigen::Index g : faces_at[F(f, k)]) {
+        const Eigen::Vector3d ng = face_normals.row(g);
+        if (ng.dot(nf) > kCreaseCos * ng.norm()) sum += ng;
+      }
+      corner_normals.block<1, 3>(f, 3 * k) = sum.transpose();
+    }
+  }
+  return corner_normals;
+}
+
+Eigen::Vector3d light_direction() {
+  return Eigen::Vector3d(-0.3, 0.5, 1.0).normalized();
+}
+
+// View-space positions (#V by 3): 2D as is (z = 0), 3D turned into the fixed view.
+Eigen::MatrixXd to_view_space(const Eigen::MatrixXd& V) {
+  Eigen::MatrixXd P = Eigen::MatrixXd::Zero(V.rows(), 3);
+  if (V.cols() == 3)
+    P = V * view_rotation().transpose();
+  else
+    P.leftCols(2) = V;
+  return P;
+}
+
 void check_inputs(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F, const Eigen::VectorXd& s,
-                  int size) {
+                  int size, const std::string& who = "render_scalar") {
   if (V.cols() != 2 && V.cols() != 3)
-    throw InvalidInput("render_scalar: V must have 2 or 3 columns, got " +
-                       std::to_string(V.cols()));
+    throw InvalidInput(who + ": V must have 2 or 3 columns, got " + std::to_string(V.cols()));
   if (F.cols() != 3 && F.rows() > 0)
-    throw InvalidInput("render_scalar: F must have 3 columns, got " + std::to_string(F.cols()));
+    throw InvalidInput(who + ": F must have 3 columns, got " + std::to_string(F.cols()));
   if (s.size() != V.rows())
-    throw InvalidInput("render_scalar: " + std::to_string(s.size()) + " values for " +
+    throw InvalidInput(who + ": " + std::to_string(s.size()) + " values for " +
                        std::to_string(V.rows()) + " vertices");
   if (size < 1 || size > kMaxSize)
-    throw InvalidInput("render_scalar: size must be in [1, " + std::to_string(kMaxSize) +
-                       "], got " + std::to_string(size));
+    throw InvalidInput(who + ": size must be in [1, " + std::to_string(kMaxSize) + "], got " +
+                       std::to_string(size));
   for (Eigen::Index f = 0; f < F.rows(); ++f)
     for (int k = 0; k < 3; ++k)
       if (F(f, k) < 0 || F(f, k) >= V.rows())
-        throw InvalidInput("render_scalar: triangle " + std::to_string(f) + " has vertex index " +
+        throw InvalidInput(who + ": triangle " + std::to_string(f) + " has vertex index " +
                            std::to_string(F(f, k)) + " out of range");
-  if (!V.allFinite()) throw InvalidInput("render_scalar: V has non-finite coordinates");
+  if (!V.allFinite()) throw InvalidInput(who + ": V has non-finite coordinates");
 }
 
 // Where a mesh lands in a square tile of size pixels, ss samples per pixel along each
@@ -100,11 +142,7 @@ struct Framing {
 
 Framing frame_mesh(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F, int size, int ss) {
   Framing frame;
-  frame.P = Eigen::MatrixXd::Zero(V.rows(), 3);
-  if (V.cols() == 3)
-    frame.P = V * view_rotation().transpose();
-  else
-    frame.P.leftCols(2) = V;
+  frame.P = to_view_space(V);
   Eigen::Vector2d lo = Eigen::Vector2d::Constant(std::numeric_limits<double>::infinity());
   Eigen::Vector2d hi = -lo;
   for (Eigen::Index f = 0; f < F.rows(); ++f)
@@ -210,33 +248,9 @@ Image render_scalar(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F, const Ei
   Image image = blank_image(size, size);
   if (F.rows() == 0) return image;
 
-  // Smooth shading normals per face corner (view space): the area-weighted normals of the
-  // faces around the corner's vertex that meet this face at less than the crease angle, so
-  // curved surfaces shade smoothly and sharp edges (a box's) stay crisp. O(sum of degree^2).
-  Eigen::MatrixXd corner_normals;  // #F by 9
-  if (is_3d) {
-    Eigen::MatrixXd face_normals(F.rows(), 3);
-    for (Eigen::Index f = 0; f < F.rows(); ++f) {
-      const Eigen::Vector3d a = P.row(F(f, 0)), b = P.row(F(f, 1)), c = P.row(F(f, 2));
-      face_normals.row(f) = (b - a).cross(c - a).transpose();
-    }
-    std::vector<std::vector<Eigen::Index>> faces_at(V.rows());
-    for (Eigen::Index f = 0; f < F.rows(); ++f)
-      for (int k = 0; k < 3; ++k) faces_at[F(f, k)].push_back(f);
-    corner_normals = Eigen::MatrixXd::Zero(F.rows(), 9);
-    for (Eigen::Index f = 0; f < F.rows(); ++f) {
-      const Eigen::Vector3d nf = face_normals.row(f).normalized();
-      for (int k = 0; k < 3; ++k) {
-        Eigen::Vector3d sum = Eigen::Vector3d::Zero();
-        for (Eigen::Index g : faces_at[F(f, k)]) {
-          const Eigen::Vector3d ng = face_normals.row(g);
-          if (ng.dot(nf) > kCreaseCos * ng.norm()) sum += ng;
-        }
-        corner_normals.block<1, 3>(f, 3 * k) = sum.transpose();
-      }
-    }
-  }
-  const Eigen::Vector3d light = Eigen::Vector3d(-0.3, 0.5, 1.0).normalized();
+  // Smooth shading normals per face corner (view space).
+  const Eigen::MatrixXd corner_normals = is_3d ? smooth_corner_normals(P, F) : Eigen::MatrixXd();
+  const Eigen::Vector3d light = light_direction();
 
   std::vector<float> samples(static_cast<std::size_t>(n) * n * 3, 255.0f);
   std::vector<double> depth(is_3d ? static_cast<std::size_t>(n) * n : 0,
@@ -327,7 +341,7 @@ Image render_scalar(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F, const Ei
 }
 
 Image render_wireframe(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F, int size) {
-  check_inputs(V, F, Eigen::VectorXd::Zero(V.rows()), size);
+  check_inputs(V, F, Eigen::VectorXd::Zero(V.rows()), size, "render_wireframe");
   // The same framing as render_scalar, at one sample per pixel.
   const Framing frame = frame_mesh(V, F, size, 1);
   Image image = blank_image(size, size);
@@ -365,7 +379,7 @@ Image render_wireframe(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F, int s
 }
 
 Image contact_sheet(const std::vector<Image>& tiles, const std::vector<std::string>& labels,
-                    int columns) {
+                    int columns, bool colour_bar) {
   if (tiles.empty()) throw InvalidInput("contact_sheet: no tiles");
   if (columns < 1)
     throw InvalidInput("contact_sheet: columns must be positive, got " + std::to_string(columns));
@@ -392,7 +406,7 @@ Image contact_sheet(const std::vector<Image>& tiles, const std::vector<std::stri
   const int bar_w = std::max(1, std::min(width - 2 * gap, 256 * font));
   const int bar_h = 6 * font + 4;
   const int tick_h = 2 * font + 1;
-  const int legend_h = bar_h + tick_h + 2 + detail::kLineHeight * font + gap;
+  const int legend_h = colour_bar ? bar_h + tick_h + 2 + detail::kLineHeight * font + gap : 0;
   const int grid_h = rows * (cell_h + label_h) + (rows + 1) * gap;
   Image sheet = blank_image(width, grid_h + legend_h);
 
@@ -412,6 +426,7 @@ Image contact_sheet(const std::vector<Image>& tiles, const std::vector<std::stri
     }
   }
 
+  if (!colour_bar) return sheet;
   const int bx = (width - bar_w) / 2, by = grid_h;
   for (int x = 0; x < bar_w; ++x) {
     std::uint8_t c[3];
@@ -431,6 +446,312 @@ Image contact_sheet(const std::vector<Image>& tiles, const std::vector<std::stri
     draw_text(sheet, std::clamp(x - w / 2, 0, std::max(0, width - w)), ty, numbers[t], font, ink);
   }
   return sheet;
+}
+
+// ---------------------------------------------------------------------------------------
+// Posed shapes.
+
+namespace {
+
+void check_view(const View& view, const char* who) {
+  if (view.width < 1 || view.width > kMaxSize || view.height < 1 || view.height > kMaxSize)
+    throw InvalidInput(std::string(who) + ": image size must be in [1, " +
+                       std::to_string(kMaxSize) + "], got " + std::to_string(view.width) + " x " +
+                       std::to_string(view.height));
+  if (!view.lo.allFinite() || !view.hi.allFinite() || !(view.hi.x() > view.lo.x()) ||
+      !(view.hi.y() > view.lo.y()))
+    throw InvalidInput(std::string(who) + ": the view's rectangle is empty or not finite");
+}
+
+// Maps view space to sample space (x right, y down, ss samples per pixel) for a View.
+struct ViewMap {
+  Eigen::Vector2d centre;
+  double scale;  // samples per view-space unit
+  double half_w, half_h;
+  ViewMap(const View& view, int ss)
+      : centre(0.5 * (view.lo + view.hi)),
+        scale(ss * std::min(view.width / (view.hi.x() - view.lo.x()),
+                            view.height / (view.hi.y() - view.lo.y()))),
+        half_w(0.5 * view.width * ss),
+        half_h(0.5 * view.height * ss) {}
+  Eigen::Vector2d operator()(const Eigen::Vector3d& p) const {
+    return {half_w + (p.x() - centre.x()) * scale, half_h - (p.y() - centre.y()) * scale};
+  }
+};
+
+// Distance from p to the segment [a, b].
+double segment_distance(const Eigen::Vector2d& p, const Eigen::Vector2d& a,
+                        const Eigen::Vector2d& b) {
+  const Eigen::Vector2d ab = b - a;
+  const double len2 = ab.squaredNorm();
+  const double t = len2 > 0 ? std::clamp((p - a).dot(ab) / len2, 0.0, 1.0) : 0.0;
+  return (p - (a + t * ab)).norm();
+}
+
+// Blends rgb into the pixel by coverage alpha in [0, 1].
+void blend_pixel(Image& image, int x, int y, const Rgb& rgb, double alpha) {
+  if (x < 0 || y < 0 || x >= image.width || y >= image.height || alpha <= 0) return;
+  std::uint8_t* p = &image.rgb[(static_cast<std::size_t>(y) * image.width + x) * 3];
+  const float a = static_cast<float>(std::min(alpha, 1.0));
+  for (int k = 0; k < 3; ++k) p[k] = to_byte((1 - a) * p[k] + a * rgb[k]);
+}
+
+// An antialiased capsule of radius r around the segment [a, b] (a dot when a == b), in
+// pixel coordinates (pixel centres at +0.5).
+void draw_capsule(Image& image, const Eigen::Vector2d& a, const Eigen::Vector2d& b, double r,
+                  const Rgb& rgb) {
+  const int x0 = static_cast<int>(std::floor(std::min(a.x(), b.x()) - r - 1));
+  const int x1 = static_cast<int>(std::ceil(std::max(a.x(), b.x()) + r + 1));
+  const int y0 = static_cast<int>(std::floor(std::min(a.y(), b.y()) - r - 1));
+  const int y1 = static_cast<int>(std::ceil(std::max(a.y(), b.y()) + r + 1));
+  for (int y = std::max(0, y0); y <= std::min(image.height - 1, y1); ++y)
+    for (int x = std::max(0, x0); x <= std::min(image.width - 1, x1); ++x) {
+      const double d = segment_distance(Eigen::Vector2d(x + 0.5, y + 0.5), a, b);
+      blend_pixel(image, x, y, rgb, r + 0.5 - d);
+    }
+}
+
+}  // namespace
+
+View fit_view(const std::vector<Eigen::MatrixXd>& shapes, int width, int height) {
+  if (shapes.empty()) throw InvalidInput("fit_view: no shapes");
+  View view;
+  view.width = width;
+  view.height = height;
+  if (width < 1 || width > kMaxSize || height < 1 || height > kMaxSize)
+    check_view(view, "fit_view");
+  const Eigen::Index dim = shapes[0].cols();
+  Eigen::Vector2d lo = Eigen::Vector2d::Constant(std::numeric_limits<double>::infinity());
+  Eigen::Vector2d hi = -lo;
+  for (std::size_t i = 0; i < shapes.size(); ++i) {
+    const Eigen::MatrixXd& V = shapes[i];
+    if ((V.cols() != 2 && V.cols() != 3) || V.cols() != dim)
+      throw InvalidInput("fit_view: shape " + std::to_string(i) + " has " +
+                         std::to_string(V.cols()) + " columns (every shape 2 or, alike, 3)");
+    if (!V.allFinite())
+      throw InvalidInput("fit_view: shape " + std::to_string(i) + " has non-finite coordinates");
+    if (V.rows() == 0) continue;
+    const Eigen::MatrixXd P = to_view_space(V);
+    lo = lo.cwiseMin(P.leftCols(2).colwise().minCoeff().transpose());
+    hi = hi.cwiseMax(P.leftCols(2).colwise().maxCoeff().transpose());
+  }
+  if (!lo.allFinite()) lo = hi = Eigen::Vector2d::Zero();  // no vertices
+  const Eigen::Vector2d centre = 0.5 * (lo + hi);
+  const double margin = std::max(1.0, kMarginFraction * std::min(width, height));
+  const Eigen::Vector2d extent = (hi - lo).cwiseMax(1e-12);
+  const double scale = std::min(std::max(1.0, width - 2 * margin) / extent.x(),
+                                std::max(1.0, height - 2 * margin) / extent.y());
+  const Eigen::Vector2d half(0.5 * width / scale, 0.5 * height / scale);
+  view.lo = centre - half;
+  view.hi = centre + half;
+  return view;
+}
+
+Eigen::MatrixXd handle_colors(int count) {
+  if (count < 0) throw InvalidInput("handle_colors: negative count " + std::to_string(count));
+  // Tableau 10: distinct at a glance and readable when blended.
+  static constexpr int kTableau[10][3] = {
+      {78, 121, 167}, {242, 142, 43},  {225, 87, 89},   {118, 183, 178}, {89, 161, 79},
+      {237, 201, 72}, {176, 122, 161}, {255, 157, 167}, {156, 117, 95},  {186, 176, 172}};
+  Eigen::MatrixXd palette(count, 3);
+  for (int j = 0; j < count; ++j) {
+    if (j < 10) {
+      for (int k = 0; k < 3; ++k) palette(j, k) = kTableau[j][k] / 255.0;
+      continue;
+    }
+    // HSV with s = 0.6, v = 0.85, hues spaced by the golden angle.
+    const double hue = std::fmod(j * 137.50776405, 360.0) / 60.0;
+    const double c = 0.85 * 0.6, x = c * (1 - std::abs(std::fmod(hue, 2.0) - 1)), m = 0.85 - c;
+    const int sector = static_cast<int>(hue) % 6;
+    const double rgb[6][3] = {{c, x, 0}, {x, c, 0}, {0, c, x}, {0, x, c}, {x, 0, c}, {c, 0, x}};
+    for (int k = 0; k < 3; ++k) palette(j, k) = rgb[sector][k] + m;
+  }
+  return palette;
+}
+
+Eigen::MatrixXd blend_colors(const Eigen::MatrixXd& W, const Eigen::MatrixXd& palette) {
+  if (palette.cols() != 3 || palette.rows() != W.cols())
+    throw InvalidInput("blend_colors: the palette is " + std::to_string(palette.rows()) + " x " +
+                       std::to_string(palette.cols()) + ", expected " + std::to_string(W.cols()) +
+                       " x 3 (one colour per column of W)");
+  return (W * palette).cwiseMax(0.0).cwiseMin(1.0);
+}
+
+Image render_colors(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F, const Eigen::MatrixXd& C,
+                    const View& view) {
+  check_inputs(V, F, Eigen::VectorXd::Zero(V.rows()), 1, "render_colors");
+  check_view(view, "render_colors");
+  if (C.rows() != V.rows() || C.cols() != 3)
+    throw InvalidInput("render_colors: colours are " + std::to_string(C.rows()) + " x " +
+                       std::to_string(C.cols()) + ", expected " + std::to_string(V.rows()) +
+                       " x 3");
+  if (!C.allFinite()) throw InvalidInput("render_colors: non-finite colours");
+  const bool is_3d = V.cols() == 3;
+  const int ss = supersampling(std::max(view.width, view.height));
+  const int nx = view.width * ss, ny = view.height * ss;
+  const ViewMap map(view, ss);
+  const Eigen::MatrixXd P = to_view_space(V);
+  const Eigen::MatrixXd corner_normals = is_3d ? smooth_corner_normals(P, F) : Eigen::MatrixXd();
+  const Eigen::Vector3d light = light_direction();
+  std::vector<float> samples(static_cast<std::size_t>(nx) * ny * 3, 255.0f);
+  std::vector<double> depth(is_3d ? static_cast<std::size_t>(nx) * ny : 0,
+                            -std::numeric_limits<double>::infinity());
+  auto sample = [&](Eigen::Index v) {
+    const Eigen::Vector2d q = map(P.row(v).transpose());
+    return Eigen::Vector3d(q.x(), q.y(), P(v, 2));
+  };
+  for (Eigen::Index f = 0; f < F.rows(); ++f) {
+    const int ia = F(f, 0), ib = F(f, 1), ic = F(f, 2);
+    const Eigen::Vector3d a = sample(ia), b = sample(ib), c = sample(ic);
+    const double area2 = (b.x() - a.x()) * (c.y() - a.y()) - (b.y() - a.y()) * (c.x() - a.x());
+    if (!(std::abs(area2) > 1e-12)) continue;
+    double facing = 1.0;
+    Eigen::Vector3d face_normal = Eigen::Vector3d::UnitZ();
+    if (is_3d) {
+      const Eigen::Vector3d pa = P.row(ia), pb = P.row(ib), pc = P.row(ic);
+      face_normal = (pb - pa).cross(pc - pa);
+      if (face_normal.z() < 0) facing = -1.0;
+      face_normal = facing * face_normal.normalized();
+    }
+    const int x0 = std::max(0, static_cast<int>(std::floor(std::min({a.x(), b.x(), c.x()}))));
+    const int x1 = std::min(nx - 1, static_cast<int>(std::ceil(std::max({a.x(), b.x(), c.x()}))));
+    const int y0 = std::max(0, static_cast<int>(std::floor(std::min({a.y(), b.y(), c.y()}))));
+    const int y1 = std::min(ny - 1, static_cast<int>(std::ceil(std::max({a.y(), b.y(), c.y()}))));
+    for (int y = y0; y <= y1; ++y) {
+      const double py = y + 0.5;
+      for (int x = x0; x <= x1; ++x) {
+        const double px = x + 0.5;
+        const double wa = ((c.x() - b.x()) * (py - b.y()) - (c.y() - b.y()) * (px - b.x())) / area2;
+        const double wb = ((a.x() - c.x()) * (py - c.y()) - (a.y() - c.y()) * (px - c.x())) / area2;
+        const double wc = 1.0 - wa - wb;
+        constexpr double eps = -1e-9;
+        if (wa < eps || wb < eps || wc < eps) continue;
+        const std::size_t k = static_cast<std::size_t>(y) * nx + x;
+        if (is_3d) {
+          const double z = wa * a.z() + wb * b.z() + wc * c.z();
+          if (z <= depth[k]) continue;
+          depth[k] = z;
+        }
+        double gain = 1.0;
+        if (is_3d) {
+          Eigen::Vector3d normal = facing * (wa * corner_normals.block<1, 3>(f, 0) +
+                                             wb * corner_normals.block<1, 3>(f, 3) +
+                                             wc * corner_normals.block<1, 3>(f, 6))
+                                                .transpose();
+          const double norm = normal.norm();
+          normal = norm > 0 ? Eigen::Vector3d(normal / norm) : face_normal;
+          gain = kAmbient + (1.0 - kAmbient) * std::max(0.0, normal.dot(light));
+        }
+        for (int q = 0; q < 3; ++q)
+          samples[k * 3 + q] =
+              static_cast<float>(255.0 * gain * (wa * C(ia, q) + wb * C(ib, q) + wc * C(ic, q)));
+      }
+    }
+  }
+  // 2D: the outline (edges of exactly one triangle), about a pixel wide.
+  if (!is_3d) {
+    std::map<std::pair<int, int>, int> edge_count;
+    for (Eigen::Index f = 0; f < F.rows(); ++f)
+      for (int k = 0; k < 3; ++k) {
+        const int u = F(f, k), v = F(f, (k + 1) % 3);
+        ++edge_count[{std::min(u, v), std::max(u, v)}];
+      }
+    const double half_width = 0.6 * ss;
+    for (const auto& [edge, count] : edge_count) {
+      if (count != 1) continue;
+      const Eigen::Vector2d a = sample(edge.first).head<2>(), b = sample(edge.second).head<2>();
+      const int x0 = std::max(0, static_cast<int>(std::floor(std::min(a.x(), b.x()) - half_width)));
+      const int x1 =
+          std::min(nx - 1, static_cast<int>(std::ceil(std::max(a.x(), b.x()) + half_width)));
+      const int y0 = std::max(0, static_cast<int>(std::floor(std::min(a.y(), b.y()) - half_width)));
+      const int y1 =
+          std::min(ny - 1, static_cast<int>(std::ceil(std::max(a.y(), b.y()) + half_width)));
+      for (int y = y0; y <= y1; ++y)
+        for (int x = x0; x <= x1; ++x)
+          if (segment_distance(Eigen::Vector2d(x + 0.5, y + 0.5), a, b) <= half_width)
+            for (int q = 0; q < 3; ++q)
+              samples[(static_cast<std::size_t>(y) * nx + x) * 3 + q] = 60.0f;
+    }
+  }
+  Image image = blank_image(view.width, view.height);
+  const float inv = 1.0f / static_cast<float>(ss * ss);
+  for (int y = 0; y < view.height; ++y)
+    for (int x = 0; x < view.width; ++x) {
+      float sum[3] = {0, 0, 0};
+      for (int dy = 0; dy < ss; ++dy)
+        for (int dx = 0; dx < ss; ++dx) {
+          const std::size_t k = (static_cast<std::size_t>(y * ss + dy) * nx + (x * ss + dx)) * 3;
+          for (int q = 0; q < 3; ++q) sum[q] += samples[k + q];
+        }
+      std::uint8_t* p = &image.rgb[(static_cast<std::size_t>(y) * view.width + x) * 3];
+      for (int q = 0; q < 3; ++q) p[q] = to_byte(sum[q] * inv);
+    }
+  return image;
+}
+
+void draw_handles(Image& image, const Handles& H, const std::vector<Eigen::Affine3d>& T,
+                  const Eigen::MatrixXd& palette, const View& view) {
+  check_view(view, "draw_handles");
+  const int m = H.num_weights();
+  if (image.width != view.width || image.height != view.height ||
+      image.rgb.size() != static_cast<std::size_t>(image.width) * image.height * 3)
+    throw InvalidInput("draw_handles: the image is " + std::to_string(image.width) + " x " +
+                       std::to_string(image.height) + ", the view " + std::to_string(view.width) +
+                       " x " + std::to_string(view.height));
+  if (!T.empty() && static_cast<int>(T.size()) < m)
+    throw InvalidInput("draw_handles: " + std::to_string(T.size()) + " transforms for " +
+                       std::to_string(m) + " weight functions");
+  if (palette.rows() < m || palette.cols() != 3)
+    throw InvalidInput("draw_handles: the palette has " + std::to_string(palette.rows()) +
+                       " colours for " + std::to_string(m) + " weight functions");
+  if (H.dim() != 2 && H.dim() != 3)
+    throw InvalidInput("draw_handles: handles must be 2D or 3D, got " + std::to_string(H.dim()));
+  const ViewMap map(view, 1);
+  const Eigen::Matrix3d R = H.dim() == 3 ? view_rotation() : Eigen::Matrix3d::Identity();
+  // Handle vertex c posed by weight function j's transform, in pixels.
+  auto pixel_of = [&](int c, int j) {
+    Eigen::Vector3d x = Eigen::Vector3d::Zero();
+    x.head(H.dim()) = H.C.row(c).transpose();
+    if (!T.empty()) x = T[j] * x;
+    if (H.dim() == 2) x.z() = 0;
+    return map(R * x);
+  };
+  auto colour = [&](int j) {
+    return Rgb{static_cast<float>(255 * palette(j, 0)), static_cast<float>(255 * palette(j, 1)),
+               static_cast<float>(255 * palette(j, 2))};
+  };
+  const double unit = std::max(1.0, std::min(view.width, view.height) / 256.0);
+  const double dot = 3.5 * unit, bone = 2.0 * unit, outline = 1.2 * unit;
+  const Rgb dark{30, 30, 30};
+  const int np = static_cast<int>(H.P.size());
+  // Cage edges: the posed positions of their point handles.
+  std::vector<int> weight_of_point(H.C.rows(), -1);
+  for (int j = 0; j < np; ++j) weight_of_point[H.P(j)] = j;
+  for (Eigen::Index e = 0; e < H.CE.rows(); ++e) {
+    const int u = H.CE(e, 0), v = H.CE(e, 1);
+    if (weight_of_point[u] < 0 || weight_of_point[v] < 0) continue;
+    draw_capsule(image, pixel_of(u, weight_of_point[u]), pixel_of(v, weight_of_point[v]),
+                 0.6 * unit, dark);
+  }
+  for (Eigen::Index i = 0; i < H.BE.rows(); ++i) {
+    const int j = np + static_cast<int>(i);
+    const Eigen::Vector2d a = pixel_of(H.BE(i, 0), j), b = pixel_of(H.BE(i, 1), j);
+    draw_capsule(image, a, b, bone + outline, dark);
+    draw_capsule(image, a, b, bone, colour(j));
+  }
+  for (Eigen::Index i = 0; i < H.BE.rows(); ++i) {
+    const int j = np + static_cast<int>(i);
+    for (int end = 0; end < 2; ++end) {
+      const Eigen::Vector2d a = pixel_of(H.BE(i, end), j);
+      draw_capsule(image, a, a, 0.8 * dot + outline, dark);
+      draw_capsule(image, a, a, 0.8 * dot, Rgb{245, 245, 245});
+    }
+  }
+  for (int j = 0; j < np; ++j) {
+    const Eigen::Vector2d a = pixel_of(H.P(j), j);
+    draw_capsule(image, a, a, dot + outline, dark);
+    draw_capsule(image, a, a, dot, colour(j));
+  }
 }
 
 }  // namespace bbw

@@ -8,7 +8,9 @@
 #include <sstream>
 
 #include "bbw/examples.hpp"
+#include "bbw/gltf.hpp"
 #include "bbw/io.hpp"
+#include "bbw/skinning.hpp"
 #include "cli_run.hpp"
 
 namespace fs = std::filesystem;
@@ -168,6 +170,22 @@ TEST_F(Cli, DemoWritesWeightsAndPicture) {
   EXPECT_GT(fs::file_size(p("demo/weights.png")), 1000u);
   const Eigen::MatrixXd W = bbw::read_dmat(p("demo/weights.dmat"));
   for (Eigen::Index i = 0; i < W.rows(); ++i) ASSERT_NEAR(W.row(i).sum(), 1.0, 1e-12);
+  // The deformation: a picture of the poses, each pose's mesh, and the bones' animation.
+  EXPECT_GT(fs::file_size(p("demo/deform.png")), 1000u);
+  const bbw::Example ex = bbw::make_example("gingerbread");
+  ASSERT_FALSE(ex.poses.empty());
+  for (const bbw::ExamplePose& pose : ex.poses) {
+    const Eigen::MatrixXd U = bbw::read_triangle_mesh(p("demo/posed_" + pose.name + ".obj")).V;
+    ASSERT_EQ(U.rows(), ex.V.rows()) << pose.name;
+    // Posed by LBS with the written weights.
+    const Eigen::MatrixXd expected = bbw::lbs(ex.V, W, pose.T);
+    EXPECT_LT((U.leftCols(2) - expected).cwiseAbs().maxCoeff(), 1e-5) << pose.name;
+    EXPECT_GT((U.leftCols(2) - ex.V).cwiseAbs().maxCoeff(), 0.05) << pose.name << " does not move";
+  }
+  const bbw::GltfSkin skin = bbw::read_gltf_skin(p("demo/animation.glb"));
+  ASSERT_EQ(skin.animations.size(), 1u);
+  EXPECT_EQ(skin.animations[0].size(), static_cast<std::size_t>(ex.H.BE.rows()));
+  EXPECT_EQ(skin.animations[0][0].times.size(), ex.poses.size() + 2);  // rest, poses, rest
 }
 
 }  // namespace
