@@ -16,6 +16,11 @@ using namespace bbw::cli;
 
 namespace {
 
+// Help groups: the options a user decides come first (CLI11's "Options"), then what
+// meshing a shape takes, then the solver's tuning knobs.
+const char* const kMeshing = "Meshing (when the input is a shape to mesh)";
+const char* const kAdvanced = "Advanced (the solver's tuning knobs; defaults chosen per mesh)";
+
 // Solver options shared by `weights` and `bench weights`; `max_memory` is parsed after
 // the command line (its default is the machine's available memory).
 void add_solver_options(CLI::App* app, BbwOptions& opt, std::string& normalize,
@@ -25,18 +30,21 @@ void add_solver_options(CLI::App* app, BbwOptions& opt, std::string& normalize,
       ->capture_default_str();
   app->add_option("--tol", opt.tol, "accepted KKT relative residual")->capture_default_str();
   app->add_option("--max-iter", opt.max_iter, "active-set iterations per handle")
-      ->capture_default_str();
+      ->capture_default_str()
+      ->group(kAdvanced);
   app->add_option("--threads", opt.threads, "worker threads (0: all cores)")->capture_default_str();
   app->add_option("--admm", opt.admm_iterations,
                   "ADMM iterations predicting the active sets (0: start from the unconstrained "
                   "solution)")
       ->check(CLI::NonNegativeNumber)
-      ->capture_default_str();
+      ->capture_default_str()
+      ->group(kAdvanced);
   app->add_option("--admm-tol", opt.admm_tol,
                   "a handle leaves ADMM once max |x - z| is below this (0: 1e-7 on tets, 1e-5 on "
                   "triangles)")
       ->check(CLI::NonNegativeNumber)
-      ->capture_default_str();
+      ->capture_default_str()
+      ->group(kAdvanced);
   app->add_option(
          "--admm-layout", opt.admm_layout,
          "groups (handles in batches, a worker each; the exact phase beside the last ones) "
@@ -45,17 +53,20 @@ void add_solver_options(CLI::App* app, BbwOptions& opt, std::string& normalize,
           std::map<std::string, BbwOptions::AdmmLayout>{
               {"one", BbwOptions::AdmmLayout::one_loop},
               {"groups", BbwOptions::AdmmLayout::thread_groups}},
-          CLI::ignore_case));
+          CLI::ignore_case))
+      ->group(kAdvanced);
   app->add_option("--admm-rho-scale", opt.admm_rho_scale,
                   "ADMM penalty: this times the mean diagonal of Q_ff (0: 3e-3, less on tet "
                   "meshes over 8,000 free vertices)")
       ->check(CLI::NonNegativeNumber)
-      ->capture_default_str();
+      ->capture_default_str()
+      ->group(kAdvanced);
   app->add_option("--local-rings", opt.local_rings,
                   "exact phase: iterations whose changes lie within this many rings of a small "
                   "region solve on it alone (0: every iteration on the whole free set)")
       ->check(CLI::NonNegativeNumber)
-      ->capture_default_str();
+      ->capture_default_str()
+      ->group(kAdvanced);
   app->add_option("--max-memory", max_memory,
                   "refuse, before factorising, a solve estimated to need more memory than this "
                   "(e.g. 8G; 0: no limit; default: the memory available now)");
@@ -70,23 +81,29 @@ double resolve_max_memory(const std::string& s) {
   return s.empty() ? available_memory() : parse_bytes(s);
 }
 
-void add_meshing_options(CLI::App* app, MeshingOptions& m) {
+void add_meshing_options(CLI::App* app, MeshingOptions& m, const char* group = kMeshing) {
   app->add_option("--min-angle", m.min_angle, "2D: smallest triangle angle in degrees")
       ->check(CLI::Range(0.0, 33.0))
-      ->capture_default_str();
+      ->capture_default_str()
+      ->group(group);
   app->add_option("--max-area", m.max_area, "2D: largest triangle area (0: from --elements)")
-      ->check(CLI::NonNegativeNumber);
+      ->check(CLI::NonNegativeNumber)
+      ->group(group);
   app->add_option("--max-volume", m.max_volume, "3D: largest tet volume (0: from --elements)")
-      ->check(CLI::NonNegativeNumber);
+      ->check(CLI::NonNegativeNumber)
+      ->group(group);
   app->add_option("--elements", m.target_elements,
                   "wanted element count (0: 5,000 triangles in 2D, 50,000 tets in 3D)")
-      ->check(CLI::NonNegativeNumber);
+      ->check(CLI::NonNegativeNumber)
+      ->group(group);
   app->add_option("--radius-edge", m.radius_edge, "3D: TetGen's quality bound (q)")
       ->check(CLI::Range(1.0, 10.0))
-      ->capture_default_str();
+      ->capture_default_str()
+      ->group(group);
   app->add_flag("--robust", m.force_robust,
                 "3D: always take the winding-number path (tetrahedralise the points, keep the "
-                "tets inside)");
+                "tets inside)")
+      ->group(group);
 }
 
 }  // namespace
@@ -94,11 +111,25 @@ void add_meshing_options(CLI::App* app, MeshingOptions& m) {
 int main(int argc, char** argv) {
   restart_with_huge_pages(argv);
   CLI::App app{"bbw: bounded biharmonic weights for real-time deformation"};
+  app.footer(
+      "Start with `bbw demo`; `bbw COMMAND --help` shows a command's inputs, outputs and "
+      "options. Reference: docs/cli.md");
   app.require_subcommand(1);
 
   WeightsArgs wa;
   std::string w_normalize = "divide";
-  CLI::App* weights = app.add_subcommand("weights", "compute weights on a domain mesh");
+  CLI::App* weights = app.add_subcommand(
+      "weights",
+      "weights of a mesh or shape and its handles: DOMAIN HANDLES -> W (.dmat or .csv), one "
+      "row per vertex, one column per handle (points, then bones)");
+  weights->footer(
+      "Examples:\n"
+      "  bbw weights hand.mesh hand.tgf -o W.dmat --report report.json\n"
+      "  bbw weights arm.obj arm.tgf -o W.dmat      (a surface: meshed first, rows = its "
+      "vertices)\n"
+      "  bbw weights puppet.svg puppet.json -o W.dmat --domain-out puppet.obj\n"
+      "Exit codes: 0 ok, 2 bad input, 3 not certified (nothing written), 4 over memory, "
+      "130 interrupted. Reference: docs/cli.md");
   weights
       ->add_option("DOMAIN", wa.domain,
                    "tet mesh (.mesh, .node/.ele) or planar triangle mesh, used as it is; or a "
@@ -107,10 +138,14 @@ int main(int argc, char** argv) {
   weights->add_option("HANDLES", wa.handles, "handles (.tgf or .json)")->required();
   weights->add_option("-o,--output", wa.output, "weights file (.dmat or .csv)")->required();
   weights->add_flag("--binary", wa.binary, "binary .dmat");
-  weights->add_option("--domain-out", wa.domain_out,
-                      "when DOMAIN is meshed: save the domain (.mesh 3D, .obj 2D)");
-  weights->add_flag("--remesh", wa.remesh,
-                    "mesh a planar triangle mesh's outline instead of using the mesh as it is");
+  weights
+      ->add_option("--domain-out", wa.domain_out,
+                   "when DOMAIN is meshed: save the domain (.mesh 3D, .obj 2D)")
+      ->group(kMeshing);
+  weights
+      ->add_flag("--remesh", wa.remesh,
+                 "mesh a planar triangle mesh's outline instead of using the mesh as it is")
+      ->group(kMeshing);
   add_meshing_options(weights, wa.meshing);
   weights->add_option("--report", wa.report, "write a JSON report (sizes, statuses, KKT, timings)");
   std::string w_max_memory;
@@ -118,17 +153,30 @@ int main(int argc, char** argv) {
 
   MeshArgs ma;
   CLI::App* mesh = app.add_subcommand(
-      "mesh", "mesh a shape (3D surface, SVG, PNG, planar mesh) with its handles embedded");
+      "mesh",
+      "mesh a shape (3D surface, SVG, PNG, planar mesh) with its handles embedded: SHAPE "
+      "HANDLES -> domain (.mesh or .obj), without solving");
+  mesh->footer(
+      "Example:\n"
+      "  bbw mesh arm.obj arm.tgf -o arm.mesh --elements 100000 --report mesh.json\n"
+      "Reference: docs/cli.md, docs/meshing.md");
   mesh->add_option("SHAPE", ma.shape, "triangle surface (.obj .off .ply .stl), .svg, .png")
       ->required();
   mesh->add_option("HANDLES", ma.handles, "handles (.tgf or .json)")->required();
   mesh->add_option("-o,--output", ma.output, "domain (.mesh for 3D, .obj for 2D)")->required();
   mesh->add_option("--report", ma.report, "write a JSON report (method, reason, sizes, time)");
-  add_meshing_options(mesh, ma.meshing);
+  add_meshing_options(mesh, ma.meshing, "Meshing");
 
   DemoArgs da;
   CLI::App* demo = app.add_subcommand(
-      "demo", "a bundled example's weights and its shape posed by them (pictures, meshes, glTF)");
+      "demo",
+      "a bundled example's weights and its shape posed by them -> a folder of pictures "
+      "(PNG), meshes (OBJ) and a glTF animation");
+  demo->footer(
+      "Writes into the folder: weights.dmat, report.json, weights.png (one map per handle), "
+      "deform.png (rest and posed), posed_<pose>.obj, animation.glb (rigs with bones).\n"
+      "Example:\n"
+      "  bbw demo -o out/demo --example gingerbread");
   demo->add_option("-o,--output", da.out_dir, "output folder")->capture_default_str();
   demo->add_option("--example", da.example, "example name")
       ->check(CLI::IsMember(example_names()))
@@ -140,9 +188,15 @@ int main(int argc, char** argv) {
   BenchWeightsArgs ba;
   std::string b_normalize = "none";
   CLI::App* bench_w = bench->add_subcommand(
-      "weights", "time the full BBW solve against the unconstrained solve (last line: JSON)");
-  bench_w->add_option("DOMAIN", ba.domain)->required();
-  bench_w->add_option("HANDLES", ba.handles)->required();
+      "weights",
+      "time the full BBW solve against the unconstrained solve: DOMAIN HANDLES -> timings "
+      "(last line: JSON)");
+  bench_w->footer(
+      "Example:\n"
+      "  bbw bench weights hand.mesh hand.tgf --repeat 3\n"
+      "Reference: docs/performance.md");
+  bench_w->add_option("DOMAIN", ba.domain, "tet mesh or planar triangle mesh")->required();
+  bench_w->add_option("HANDLES", ba.handles, "handles (.tgf or .json)")->required();
   bench_w->add_option("--repeat", ba.repeat, "runs (the best time of each is kept)")
       ->check(CLI::PositiveNumber)
       ->capture_default_str();
@@ -150,7 +204,15 @@ int main(int argc, char** argv) {
   add_solver_options(bench_w, ba.options, b_normalize, b_max_memory);
 
   DeformArgs dfa;
-  CLI::App* deform = app.add_subcommand("deform", "pose a shape by its weights (LBS or DQS)");
+  CLI::App* deform = app.add_subcommand(
+      "deform",
+      "pose a shape by its weights (LBS or DQS): SHAPE W HANDLES and a pose -> posed mesh "
+      "(.obj)");
+  deform->footer(
+      "Examples:\n"
+      "  bbw deform arm.obj W.dmat arm.tgf --pose bend.json -o posed.obj\n"
+      "  bbw deform hand.mesh W.dmat hand.tgf --pose walk.bvh -o posed_%04d.obj\n"
+      "Pose files: docs/pose-files.md. Reference: docs/cli.md");
   deform->add_option("SHAPE", dfa.shape, "triangle mesh, or tet mesh (.mesh, .node/.ele)")
       ->required();
   deform->add_option("W", dfa.weights, "weights (.dmat), #vertices x #handles")->required();
@@ -173,8 +235,12 @@ int main(int argc, char** argv) {
   BenchPoseArgs bpa;
   CLI::App* bench_p = bench->add_subcommand(
       "pose",
-      "time LBS and DQS (4 influences) against a memory-streaming baseline (last "
-      "line: JSON)");
+      "time LBS and DQS (4 influences) on a generated mesh (and the hand of --data) "
+      "against a memory-streaming baseline -> timings (last line: JSON)");
+  bench_p->footer(
+      "Example:\n"
+      "  bbw bench pose --repeat 15 --threads 2 --data ../shared/data\n"
+      "Reference: docs/performance.md");
   bench_p->add_option("--vertices", bpa.vertices, "vertices of the generated mesh")
       ->capture_default_str();
   bench_p->add_option("--handles", bpa.handles, "handles of the generated mesh")
@@ -189,7 +255,14 @@ int main(int argc, char** argv) {
                       "the hand's weights (.dmat); computed with bbw when not given");
 
   ExportArgs ea;
-  CLI::App* exp = app.add_subcommand("export", "write a glTF 2.0 skinned mesh (.glb or .gltf)");
+  CLI::App* exp = app.add_subcommand(
+      "export",
+      "a glTF 2.0 skinned mesh: SHAPE W HANDLES -> rig.glb or rig.gltf (skeleton, skin, "
+      "optionally an animation)");
+  exp->footer(
+      "Example:\n"
+      "  bbw export arm.obj W.dmat arm.tgf -o arm.glb --animation walk.bvh\n"
+      "Layout: docs/formats.md. Reference: docs/cli.md");
   exp->add_option("SHAPE", ea.shape, "triangle mesh, or tet mesh (its boundary is exported)")
       ->required();
   exp->add_option("WEIGHTS", ea.weights, "weights (.dmat), one row per vertex of SHAPE")

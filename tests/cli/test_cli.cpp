@@ -163,6 +163,37 @@ TEST_F(Cli, BenchReportsMallocHugePages) {
     unsetenv("GLIBC_TUNABLES");
 }
 
+// Every command's help names its inputs and outputs with an example; `weights` shows the
+// options a user decides before its meshing options and the solver's tuning knobs.
+TEST_F(Cli, HelpShowsExamplesAndTheUsersOptionsFirst) {
+  for (const std::string cmd :
+       {"weights", "mesh", "demo", "deform", "export", "bench weights", "bench pose"}) {
+    const CliRun r = run_bbw(cmd + " --help", dir_);
+    ASSERT_EQ(r.code, 0) << cmd << ": " << r.err;
+    std::ifstream f(dir_ / "stdout.txt");
+    std::stringstream ss;
+    ss << f.rdbuf();
+    const std::string help = ss.str();
+    EXPECT_NE(help.find("Example"), std::string::npos) << cmd << ":\n" << help;
+    EXPECT_NE(help.find("bbw " + cmd + " "), std::string::npos) << cmd << ":\n" << help;
+    if (cmd != "demo" && cmd != "bench pose") {
+      EXPECT_NE(help.find("->"), std::string::npos) << cmd << ": no inputs -> outputs line";
+    }
+    if (cmd != "weights" && cmd != "bench weights") continue;
+    const std::size_t advanced = help.find("\nAdvanced");
+    ASSERT_NE(advanced, std::string::npos) << cmd << ":\n" << help;
+    for (const char* knob : {"--admm ", "--admm-tol", "--admm-layout", "--admm-rho-scale",
+                             "--local-rings", "--max-iter"})
+      EXPECT_GT(help.find(knob), advanced) << cmd << ": " << knob << " before Advanced";
+    for (const char* user : {"--normalize", "--tol", "--threads", "--max-memory", "--time-limit"})
+      EXPECT_LT(help.find(user), advanced) << cmd << ": " << user << " not before Advanced";
+    if (cmd == "weights") {
+      EXPECT_LT(help.find("--output"), help.find("\nMeshing")) << help;
+      EXPECT_LT(help.find("--time-limit"), help.find("--min-angle")) << help;
+    }
+  }
+}
+
 TEST_F(Cli, DemoWritesWeightsAndPicture) {
   const CliRun r = run_bbw("demo -o " + p("demo"), dir_);
   ASSERT_EQ(r.code, 0) << r.err;
