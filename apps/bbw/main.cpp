@@ -147,9 +147,11 @@ int main(int argc, char** argv) {
                  "mesh a planar triangle mesh's outline instead of using the mesh as it is")
       ->group(kMeshing);
   add_meshing_options(weights, wa.meshing);
-  weights->add_flag("--strict", wa.strict,
-                    "3D surfaces: refuse instead of adapting (flipped or floating parts, "
-                    "joints outside the skin, duplicate vertices, ...)");
+  weights
+      ->add_flag("--strict", wa.strict,
+                 "3D surfaces: refuse instead of adapting (flipped or floating parts, joints "
+                 "outside the skin, duplicate vertices, ...)")
+      ->group(kMeshing);
   weights->add_option("--report", wa.report, "write a JSON report (sizes, statuses, KKT, timings)");
   std::string w_max_memory;
   add_solver_options(weights, wa.options, w_normalize, w_max_memory);
