@@ -44,10 +44,13 @@ nlohmann::json report_json(const Eigen::MatrixXd& V, const Eigen::MatrixXi& T, c
   j["memory_estimate_bytes"] = res.memory_estimate;
   j["min_weight"] = res.W.size() ? res.W.minCoeff() : 0.0;
   j["max_weight"] = res.W.size() ? res.W.maxCoeff() : 0.0;
-  j["timings"] = {
-      {"assemble_s", res.timings.assemble},     {"analyse_s", res.timings.analyse},
-      {"solve_s", res.timings.solve},           {"warm_start_s", res.timings.warm_start},
-      {"active_set_s", res.timings.active_set}, {"total_s", res.timings.total}};
+  j["timings"] = {{"assemble_s", res.timings.assemble},
+                  {"analyse_s", res.timings.analyse},
+                  {"solve_s", res.timings.solve},
+                  {"warm_start_s", res.timings.warm_start},
+                  {"active_set_s", res.timings.active_set},
+                  {"certify_s", res.timings.certify},
+                  {"total_s", res.timings.total}};
   json per = json::array();
   for (size_t q = 0; q < res.handles.size(); ++q) {
     const HandleReport& h = res.handles[q];
@@ -244,7 +247,7 @@ int run_bench_weights(const BenchWeightsArgs& a) {
   double best_unc = INFINITY, best_bbw = INFINITY, max_kkt = 0.0, max_bound = 0.0;
   int max_iter = 0, threads = 1;
   long total_iter = 0, local_iter = 0;
-  double warm = 0.0, active = 0.0;
+  double warm = 0.0, active = 0.0, certify = 0.0;
   int admm_run = 0;
   SolveStatus status = SolveStatus::converged;
   for (int r = 0; r < a.repeat; ++r) {
@@ -268,6 +271,7 @@ int run_bench_weights(const BenchWeightsArgs& a) {
     warm = res.timings.warm_start;
     admm_run = res.admm_iterations;
     active = res.timings.active_set;
+    certify = res.timings.certify;
     std::fprintf(stderr, "run %d: unconstrained %.4f s, bbw %.4f s (%s)\n", r + 1, u.seconds_solve,
                  t, res.brief_report().c_str());
   }
@@ -293,6 +297,7 @@ int run_bench_weights(const BenchWeightsArgs& a) {
                       {"admm_iterations", admm_run},
                       {"warm_start_s", warm},
                       {"active_set_s", active},
+                      {"certify_s", certify},
                       {"malloc_huge_pages", malloc_uses_huge_pages()}};
   std::printf("%s\n", j.dump().c_str());
   return status == SolveStatus::converged ? kOk : kNotConverged;

@@ -111,6 +111,7 @@ struct BbwTimings {
   double solve = 0.0;       // the QP: warm_start + active_set
   double warm_start = 0.0;  // shared factorisation, unconstrained / ADMM warm start
   double active_set = 0.0;  // exact per-handle phase (with ADMM: what is left after it)
+  double certify = 0.0;     // the certificate's lambda_min and max (A^-1)_ii (in warm_start)
   double total = 0.0;
 };
 

@@ -711,7 +711,10 @@ BoxQpResult solve_box_qp(const Eigen::SparseMatrix<double>& A, const Eigen::Matr
   res.X.resize(n, k);
   res.columns.resize(k);
   res.threads = std::max(1, std::min(detail::resolve_threads(opt.threads), k));
-  if (n == 0) return res;
+  if (n == 0) {  // nothing free: every answer is exact
+    for (HandleReport& c : res.columns) c.error_bound = c.output_error_bound = 0.0;
+    return res;
+  }
 
   auto t0 = Clock::now();
   double lnz = 0.0;

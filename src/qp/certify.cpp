@@ -127,6 +127,27 @@ Certifier::Certifier(const Eigen::SparseMatrix<double>& A, const std::vector<int
     lambda_lb_ = std::max(0.0, (sigma - margin) * (1.0 - 2.0 * kUnit));
     break;
   }
+  zmax_ = lambda_lb_ > 0.0 ? 1.0 / lambda_lb_ * (1.0 + 4.0 * kUnit) : INFINITY;
+  if (lambda_lb_ > 0.0) {
+    // max_i (A^-1)_ii from the selected inversion of the factor of A: L L^T = A + E0 with
+    // A + E0 <= (1 + ||E0|| / lambda) A, so A^-1 <= (1 + delta0) (L L^T)^-1. The inversion's
+    // own rounding is not proven here: it is taken as at most 64 sqrt(n) eps kappa ||A^-1||
+    // (kappa <= ||A||_inf / lambda_lb), and checked at the largest entry, where a solve
+    // bounds (A^-1)_ii rigorously.
+    int at = 0;
+    const double z = factor_->max_inverse_diagonal(&at);
+    double anorm = 0.0;
+    for (int c = 0; c < n; ++c) anorm = std::max(anorm, A.col(c).cwiseAbs().sum());
+    const double kappa = anorm / lambda_lb_;
+    const double delta0 = factor_->backward_error_bound() / lambda_lb_;
+    const double margin = 64.0 * std::sqrt(double(n)) * 2.0 * kUnit * kappa / lambda_lb_;
+    const double zsel = (1.0 + delta0) * (z + margin) * (1.0 + 8.0 * kUnit);
+    SolveContext ctx;
+    Eigen::VectorXd e = Eigen::VectorXd::Zero(n);
+    e[perm[at]] = 1.0;
+    const double check = energy_bound(e, Eigen::VectorXd(), ctx);
+    if (std::isfinite(zsel) && check * check <= zsel) zmax_ = std::min(zmax_, zsel);
+  }
   seconds_ = seconds_since(t0);
 }
 
@@ -169,7 +190,7 @@ double Certifier::energy_bound(const Eigen::VectorXd& rt, const Eigen::VectorXd&
 double Certifier::max_bound(double energy) const {
   if (!(lambda_lb_ > 0.0)) return INFINITY;
   if (!std::isfinite(lambda_lb_)) return 0.0;
-  return energy / std::sqrt(lambda_lb_) * (1.0 + 4.0 * kUnit);
+  return energy * std::sqrt(zmax_) * (1.0 + 4.0 * kUnit);
 }
 
 }  // namespace bbw::detail

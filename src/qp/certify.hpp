@@ -8,6 +8,7 @@
 
 #include <Eigen/Core>
 #include <Eigen/SparseCore>
+#include <cmath>
 #include <memory>
 #include <vector>
 
@@ -36,6 +37,9 @@ class Certifier {
   Certifier(const Eigen::SparseMatrix<double>& A, const std::vector<int>& perm,
             const LowerCsc& Aperm);
   double lambda_lb() const { return lambda_lb_; }
+  // The bound on max_i (A^-1)_ii the max-norm bound uses: the selected inversion's largest
+  // entry with its margins, at most 1 / lambda_lb (docs/certificate.md).
+  double max_inverse_diagonal() const { return zmax_; }
   double lambda_estimate() const { return lambda_est_; }
   int factorizations() const { return factorizations_; }
   double seconds() const { return seconds_; }
@@ -44,14 +48,14 @@ class Certifier {
   // empty: 0). Thread-safe with one context per thread.
   double energy_bound(const Eigen::VectorXd& rt, const Eigen::VectorXd& rerr,
                       SolveContext& context) const;
-  // The max-norm bound from an energy bound: |x_i - x*_i| <= energy / sqrt(lambda_lb).
+  // The max-norm bound from an energy bound: |x_i - x*_i| <= energy sqrt(max_i (A^-1)_ii).
   double max_bound(double energy) const;
 
  private:
   const Eigen::SparseMatrix<double>& A_;
   const std::vector<int>& perm_;
   std::unique_ptr<CholmodFactor> factor_;  // of A(perm, perm)
-  double lambda_lb_ = 0.0, lambda_est_ = 0.0, seconds_ = 0.0;
+  double lambda_lb_ = 0.0, lambda_est_ = 0.0, seconds_ = 0.0, zmax_ = INFINITY;
   int factorizations_ = 0;
 };
 

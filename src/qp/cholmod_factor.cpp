@@ -2,6 +2,8 @@
 
 #include <cstdint>
 
+#include <Eigen/Dense>
+
 #include "qp/supernodal_solve.hpp"
 
 #include <cholmod.h>
@@ -418,6 +420,65 @@ double CholmodFactor::backward_error_bound() const {
   auto gamma = [&](double m) { return m * unit / (1.0 - m * unit); };
   // The sums of non-negative terms above are themselves rounded: at most gamma_{n + c}.
   return gamma(cmax + 1.0) * vmax * (1.0 + gamma(2.0 * F.n + 2.0 * cmax + 2.0));
+}
+
+double CholmodFactor::max_inverse_diagonal(int* argmax) const {
+  const cholmod_factor* L = impl_->L;
+  if (!L || !L->is_super || !L->is_ll || L->xtype != CHOLMOD_REAL)
+    throw std::logic_error("CholmodFactor::max_inverse_diagonal: no supernodal LL' factor");
+  const SupernodalFactor F = supernodal_view(L);
+  using Mat = Eigen::MatrixXd;
+  using Map = Eigen::Map<const Mat, 0, Eigen::OuterStride<>>;
+  std::vector<double> Z(static_cast<size_t>(L->xsize), 0.0);
+  std::vector<int> super_of(F.n), pos(F.n, -1);
+  for (int s = 0; s < F.nsuper; ++s)
+    for (int c = F.super[s]; c < F.super[s + 1]; ++c) super_of[c] = s;
+  double zmax = 0.0;
+  int best = 0;
+  Mat U, ZRR, ZRJ, Linv, ZJJ;
+  // Takahashi's recurrences by supernodes, from the root: with J a supernode's columns and
+  // R the rows below them, Z_RJ = -Z_RR L_RJ L_JJ^-1 and
+  // Z_JJ = (L_JJ L_JJ^T)^-1 - (L_RJ L_JJ^-1)^T Z_RJ; Z_RR lies in the ancestors' blocks.
+  for (int s = F.nsuper - 1; s >= 0; --s) {
+    const int k1 = F.super[s], nc = F.super[s + 1] - k1;
+    const int nsrow = F.pi[s + 1] - F.pi[s], nr = nsrow - nc;
+    const int* R = F.rows + F.pi[s] + nc;
+    const Map Ls(F.x + F.px[s], nsrow, nc, Eigen::OuterStride<>(nsrow));
+    const Mat LJJ = Ls.topRows(nc).triangularView<Eigen::Lower>();
+    Linv = LJJ.triangularView<Eigen::Lower>().solve(Mat::Identity(nc, nc));
+    ZJJ.noalias() = Linv.transpose() * Linv;
+    if (nr > 0) {
+      U = LJJ.triangularView<Eigen::Lower>().solve<Eigen::OnTheRight>(Mat(Ls.bottomRows(nr)));
+      ZRR.resize(nr, nr);
+      for (int c = 0; c < nr;) {
+        const int t = super_of[R[c]];
+        const int tn = F.pi[t + 1] - F.pi[t];
+        const int* trows = F.rows + F.pi[t];
+        for (int q = 0; q < tn; ++q) pos[trows[q]] = q;
+        const double* Zt = Z.data() + F.px[t];
+        for (; c < nr && super_of[R[c]] == t; ++c) {
+          const double* col = Zt + static_cast<size_t>(R[c] - F.super[t]) * tn;
+          for (int c2 = c; c2 < nr; ++c2) ZRR(c2, c) = col[pos[R[c2]]];
+        }
+      }
+      ZRJ.noalias() = -(ZRR.selfadjointView<Eigen::Lower>() * U);
+      ZJJ.noalias() -= U.transpose() * ZRJ;
+    }
+    double* Zs = Z.data() + F.px[s];
+    for (int c = 0; c < nc; ++c) {
+      for (int r = c; r < nc; ++r) Zs[r + static_cast<size_t>(c) * nsrow] = ZJJ(r, c);
+      for (int r = 0; r < nr; ++r) Zs[nc + r + static_cast<size_t>(c) * nsrow] = ZRJ(r, c);
+      if (ZJJ(c, c) > zmax) {
+        zmax = ZJJ(c, c);
+        best = k1 + c;
+      }
+    }
+  }
+  if (argmax) {
+    const int* perm = static_cast<const int*>(L->Perm);
+    *argmax = perm ? perm[best] : best;
+  }
+  return zmax;
 }
 
 double CholmodFactor::factor_nnz() const {

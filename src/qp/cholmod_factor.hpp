@@ -145,6 +145,13 @@ class CholmodFactor {
   // order of the inner products; c the most stored entries in a row of L), rounded up.
   // Throws std::logic_error unless the factor is supernodal LL'.
   double backward_error_bound() const;
+  // After a successful factorize: max_i ((L L^T)^-1)_ii, the largest diagonal entry of the
+  // inverse of the factorised matrix, by a supernodal selected inversion (Takahashi's
+  // recurrences on the factor's blocks: about the factorisation's flops, a copy of the
+  // factor's values). Computed in floating point (its rounding is not bounded here).
+  // *argmax, when given, receives its row (of the matrix as passed to factorize).
+  // Throws std::logic_error unless the factor is supernodal LL'.
+  double max_inverse_diagonal(int* argmax = nullptr) const;
   // Non-zeros of the factor.
   double factor_nnz() const;
   // Memory the factor takes, in bytes (estimate from its non-zeros).

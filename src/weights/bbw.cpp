@@ -357,6 +357,7 @@ BbwResult bbw(const Eigen::MatrixXd& V, const Eigen::MatrixXi& T, const Eigen::V
     for (size_t q = 0; q < free_ids.size(); ++q) res.W.row(free_ids[q]) = qr.X.row(q);
     res.handles = qr.columns;
     res.lambda_min_bound = qr.lambda_min_bound;
+    res.timings.certify = qr.seconds_certify;
     res.threads = qr.threads;
     res.timings.analyse = qr.seconds_analyse;
     res.timings.warm_start = qr.seconds_warm;

@@ -56,10 +56,19 @@ Case cube_points_case() {
 }
 
 struct Stats {
-  int checked = 0, above = 0;  // handles compared, with a true error above 1e-6
-  double worst_ratio = 0.0;    // largest bound / error where the error > 1e-6
-  double min_ratio = INFINITY;
+  int checked = 0, above = 0;     // handles compared, with a true error above 1e-6
+  std::vector<double> ratios[2];  // bound / error where the error > 1e-6: none, divide
+  double worst_ratio = 0.0;
 };
+
+std::string summary(std::vector<double> r) {
+  if (r.empty()) return "-";
+  std::sort(r.begin(), r.end());
+  char buf[96];
+  std::snprintf(buf, sizeof buf, "min %.2f median %.2f max %.2f (n %zu)", r.front(),
+                r[r.size() / 2], r.back(), r.size());
+  return buf;
+}
 
 // Solves `c` at the reference settings and at several early stops; checks every handle's
 // bound against its true error (the reference's own bound added), for `none` and `divide`.
@@ -126,8 +135,8 @@ Stats check_case(const Case& c) {
         if (err > 1e-6) {
           ++st.above;
           const double ratio = bound / err;
-          st.worst_ratio = std::max(st.worst_ratio, ratio);
-          st.min_ratio = std::min(st.min_ratio, ratio);
+          st.ratios[n == Normalize::divide].push_back(ratio);
+          if (n == Normalize::none) st.worst_ratio = std::max(st.worst_ratio, ratio);
           std::printf("%-8s %-28s %-7s handle %2d: error %.3e bound %.3e ratio %.2f\n",
                       c.name.c_str(), s.what, to_string(n), j, err, bound, ratio);
         }
@@ -137,8 +146,9 @@ Stats check_case(const Case& c) {
         EXPECT_TRUE(r.ok()) << c.name << ", " << s.what << ": " << r.brief_report();
       }
     }
-  std::printf("%s: %d handle solves, %d with error > 1e-6, bound / error in [%.2f, %.2f]\n",
-              c.name.c_str(), st.checked, st.above, st.min_ratio, st.worst_ratio);
+  std::printf("%s: %d handle solves, %d with error > 1e-6; bound / error: none %s; divide %s\n",
+              c.name.c_str(), st.checked, st.above, summary(st.ratios[0]).c_str(),
+              summary(st.ratios[1]).c_str());
   ::testing::Test::RecordProperty(c.name + "_worst_ratio", std::to_string(st.worst_ratio));
   return st;
 }
