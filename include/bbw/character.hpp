@@ -29,8 +29,10 @@ struct SurfacePart {
 };
 
 struct CharacterOptions {
-  MeshingOptions meshing;  // domain resolution (target_elements), progress, cancellation
-  BbwOptions solve;        // solver settings (normalisation, accuracy, threads, limits)
+  // Domain resolution (target_elements, max_volume), progress, cancellation. Without a
+  // size (both 0) the domain has about default_elements(H.num_weights()) tets.
+  MeshingOptions meshing;
+  BbwOptions solve;  // solver settings (normalisation, accuracy, threads, limits)
   // Optional grouping of the handles' weight functions (#H.num_weights() entries in
   // [0, G)): the functions of one group are solved as one weight function whose boundary
   // conditions are the union of theirs (e.g. a glTF joint with several child segments).
@@ -63,6 +65,10 @@ struct CharacterWeights {
   BbwResult result;       // the solve on the domain (status, certificate, per-handle report)
   CharacterTimings timings;
 };
+
+// The character path's domain size without one given: 2,500 tets per weight function,
+// at least 10,000 and at most 50,000 (docs/characters.md has what it costs and gains).
+int default_elements(int num_weights);
 
 // Weights for every vertex of every part. Throws InvalidInput naming the handle when a
 // bone has no point inside the character at all, or (with strict) naming the first

@@ -414,6 +414,10 @@ Clipped clip_handles(const Handles& H, const detail::Solid& solid, double margin
 
 }  // namespace
 
+int default_elements(int num_weights) {
+  return std::clamp(2500 * num_weights, 10000, 50000);
+}
+
 CharacterWeights character_weights(const std::vector<SurfacePart>& parts, const Handles& H,
                                    const CharacterOptions& opt) {
   const auto t_start = Clock::now();
@@ -500,7 +504,7 @@ CharacterWeights character_weights(const std::vector<SurfacePart>& parts, const 
         comp_of_vertex[static_cast<size_t>(s.F(static_cast<Eigen::Index>(f), k))] =
             s.comp_of_face[f];
     std::vector<std::vector<int>> touches(static_cast<size_t>(nc));
-    for (const auto& [c, v] : solid.inside_pairs(s.V)) {
+    for (const auto& [c, v] : solid.inside_pairs(s.V, &comp_of_vertex)) {
       const int cv = comp_of_vertex[static_cast<size_t>(v)];
       if (cv < 0 || cv == c) continue;
       touches[static_cast<size_t>(c)].push_back(cv);
@@ -562,6 +566,8 @@ CharacterWeights character_weights(const std::vector<SurfacePart>& parts, const 
   }
   MeshingOptions mo = opt.meshing;
   mo.drop_unbound_components = true;
+  if (mo.target_elements == 0 && mo.max_volume == 0.0)
+    mo.target_elements = default_elements(H.num_weights());
 
   // 4. Bones clipped to the solid, with a margin of about one domain element.
   const Vec3 blo = Vm.colwise().minCoeff().transpose(), bhi = Vm.colwise().maxCoeff().transpose();
@@ -577,7 +583,7 @@ CharacterWeights character_weights(const std::vector<SurfacePart>& parts, const 
     volume = (bhi - blo).prod() * static_cast<double>((solid.evaluate(Q).array() > 0.5).count()) /
              (n * n * n);
   }
-  const int target = mo.target_elements > 0 ? mo.target_elements : 50000;
+  const int target = mo.target_elements;
   const double max_volume = mo.max_volume > 0.0 ? mo.max_volume : 1.5 * volume / target;
   const double edge = std::cbrt(6.0 * std::sqrt(2.0) * std::max(max_volume, 1e-300));
   out.timings.domain = since(t_start);

@@ -4,9 +4,13 @@
 #include <Eigen/Dense>
 #include <algorithm>
 #include <array>
+#include <atomic>
 #include <cmath>
+#include <exception>
 #include <memory>
+#include <mutex>
 #include <sstream>
+#include <thread>
 #include <tuple>
 
 #include "bbw/error.hpp"
@@ -57,11 +61,21 @@ class ElementGrid {
     lo_ = D.V.colwise().minCoeff().transpose();
     hi_ = D.V.colwise().maxCoeff().transpose();
     const Vec ext = (hi_ - lo_).cwiseMax(1e-300);
+    // Cells the size of a typical element (the mean longest box side), so a cell lists a
+    // few elements even where the domain fills little of its box; at most 2^24 cells.
+    double mean = 0.0;
+    for (Eigen::Index e = 0; e < D.T.rows(); ++e) {
+      Vec elo = D.V.row(D.T(e, 0)).transpose(), ehi = elo;
+      for (int k = 1; k <= dim_; ++k) {
+        elo = elo.cwiseMin(D.V.row(D.T(e, k)).transpose());
+        ehi = ehi.cwiseMax(D.V.row(D.T(e, k)).transpose());
+      }
+      mean += (ehi - elo).maxCoeff();
+    }
+    cell_ = mean / std::max<double>(1.0, static_cast<double>(D.T.rows()));
     double vol = 1.0;
     for (int c = 0; c < dim_; ++c) vol *= ext(c);
-    // About one element per cell.
-    cell_ = std::pow(vol / std::max<double>(1.0, static_cast<double>(D.T.rows())), 1.0 / dim_);
-    cell_ = std::max(cell_, ext.maxCoeff() / 1024.0);
+    cell_ = std::max({cell_, std::pow(vol / 16777216.0, 1.0 / dim_), ext.maxCoeff() / 4096.0});
     n_.resize(dim_);
     for (int c = 0; c < dim_; ++c)
       n_[c] = std::max(1L, static_cast<long>(std::ceil(ext(c) / cell_)));
@@ -132,7 +146,7 @@ Eigen::Matrix<double, Dim + 1, 1> barycentric(const Domain& D, int e,
   Eigen::Matrix<double, Dim, Dim> A;
   const Eigen::Matrix<double, Dim, 1> v0 = D.V.row(D.T(e, 0)).transpose();
   for (int k = 1; k <= Dim; ++k) A.col(k - 1) = D.V.row(D.T(e, k)).transpose() - v0;
-  const Eigen::Matrix<double, Dim, 1> x = A.partialPivLu().solve(p - v0);
+  const Eigen::Matrix<double, Dim, 1> x = A.inverse() * (p - v0);  // closed form
   Eigen::Matrix<double, Dim + 1, 1> w;
   w(0) = 1.0 - x.sum();
   w.template tail<Dim>() = x;
@@ -186,9 +200,18 @@ class BoundaryGrid {
       size += (D.V.row(f[0]) - D.V.row(f[1])).norm();
     }
     if (facets_.empty()) return;
-    // Cells about two facets across.
-    cell_ =
-        std::max(2.0 * size / static_cast<double>(facets_.size()), (hi_ - lo_).maxCoeff() / 512.0);
+    // Cells about one facet across.
+    cell_ = std::max(size / static_cast<double>(facets_.size()), (hi_ - lo_).maxCoeff() / 512.0);
+    // A ball around each facet: facets it cannot beat are skipped without the exact test.
+    for (const auto& f : facets_) {
+      P c = P::Zero();
+      for (int v : f) c += D.V.row(v).transpose();
+      c /= Dim;
+      double rad = 0.0;
+      for (int v : f) rad = std::max(rad, (D.V.row(v).transpose() - c).norm());
+      centre_.push_back(c);
+      radius_.push_back(rad);
+    }
     cell_ = std::max(cell_, 1e-300);
     long cells = 1;
     for (int c = 0; c < Dim; ++c) {
@@ -217,28 +240,27 @@ class BoundaryGrid {
         });
       }
     }
-    stamp_.assign(facets_.size(), 0);
   }
 
   // The nearest point of the boundary to p within max_dist: (owning element, point,
   // distance), element -1 when there is none that close. Search boxes double from one
   // cell: a facet within r of p meets the box [p - r, p + r], so the first box whose
   // half-width covers the best distance found has seen the nearest facet.
-  std::tuple<int, P, double> nearest(const P& p, double max_dist) {
+  std::tuple<int, P, double> nearest(const P& p, double max_dist) const {
     if (facets_.empty()) return {-1, p, INFINITY};
-    ++round_;
     int best = -1;
     double best_d2 = INFINITY;
     P best_c = p;
     const double outside = (lo_ - p).cwiseMax(p - hi_).cwiseMax(0.0).norm();
-    for (double r = outside + cell_;; r *= 2.0) {
+    for (double r = outside + 0.5 * cell_;; r *= 2.0) {
       const double rr = std::min(r, max_dist);
       for_cells(p.array() - rr, p.array() + rr, [&](long cell) {
         for (long i = start_[static_cast<size_t>(cell)]; i < start_[static_cast<size_t>(cell + 1)];
              ++i) {
           const int f = items_[static_cast<size_t>(i)];
-          if (stamp_[static_cast<size_t>(f)] == round_) continue;
-          stamp_[static_cast<size_t>(f)] = round_;
+          const double lower =
+              (centre_[static_cast<size_t>(f)] - p).norm() - radius_[static_cast<size_t>(f)];
+          if (lower > 0.0 && lower * lower >= best_d2) continue;
           const P c = closest(f, p);
           const double d2 = (c - p).squaredNorm();
           if (d2 < best_d2) {
@@ -280,14 +302,40 @@ class BoundaryGrid {
   const Domain& D_;
   std::vector<std::array<int, Dim>> facets_;
   std::vector<int> owner_;
+  std::vector<P, Eigen::aligned_allocator<P>> centre_;
+  std::vector<double> radius_;
   P lo_, hi_;
   double cell_ = 1.0;
   long n_[3] = {1, 1, 1};
   std::vector<long> start_;
   std::vector<int> items_;
-  std::vector<unsigned> stamp_;
-  unsigned round_ = 0;
 };
+
+// Runs fn(i) for i in [0, n) on the hardware threads (chunks handed out in order).
+template <class Fn>
+void parallel_for(Eigen::Index n, Fn fn) {
+  const long hw = std::max(1u, std::thread::hardware_concurrency());
+  const int nt = static_cast<int>(std::clamp<long>(n / 1024, 1, hw));
+  std::atomic<Eigen::Index> next{0};
+  std::exception_ptr error;
+  std::mutex error_mutex;
+  auto worker = [&] {
+    constexpr Eigen::Index kChunk = 256;
+    try {
+      for (Eigen::Index s = next.fetch_add(kChunk); s < n; s = next.fetch_add(kChunk))
+        for (Eigen::Index i = s; i < std::min(n, s + kChunk); ++i) fn(i);
+    } catch (...) {
+      std::lock_guard<std::mutex> lock(error_mutex);
+      if (!error) error = std::current_exception();
+      next = n;
+    }
+  };
+  std::vector<std::thread> pool;
+  for (int t = 1; t < nt; ++t) pool.emplace_back(worker);
+  worker();
+  for (auto& t : pool) t.join();
+  if (error) std::rethrow_exception(error);
+}
 
 template <int Dim>
 Embedding embed(const Domain& D, const Eigen::MatrixXd& Pts, double snap_tol) {
@@ -296,50 +344,73 @@ Embedding embed(const Domain& D, const Eigen::MatrixXd& Pts, double snap_tol) {
   const ElementGrid grid(D);
   const double diag = (D.V.colwise().maxCoeff() - D.V.colwise().minCoeff()).norm();
   const double snap = std::isinf(snap_tol) ? INFINITY : snap_tol * diag;
-  std::unique_ptr<BoundaryGrid<Dim>> boundary;  // built at the first point outside
   // Inside tolerance on barycentric coordinates: rounding, not geometry.
   constexpr double kInside = -1e-12;
   Embedding E;
-  E.element.resize(Pts.rows());
+  E.element = Eigen::VectorXi::Constant(Pts.rows(), -1);
   E.bary.resize(Pts.rows(), Dim + 1);
   E.distance = Eigen::VectorXd::Zero(Pts.rows());
-  for (Eigen::Index i = 0; i < Pts.rows(); ++i) {
-    const P p = Pts.row(i).transpose();
-    if (!p.allFinite())
+  for (Eigen::Index i = 0; i < Pts.rows(); ++i)
+    if (!Pts.row(i).allFinite())
       throw InvalidInput("embed_points: point " + std::to_string(i) + " is not finite");
-    int found = -1;
-    B best_w;
+  // Rounding can leave a coordinate at -1e-13: clamp so interpolated values stay in the
+  // range of the corners' values.
+  auto store = [&](Eigen::Index i, int e, B w) {
+    w = w.cwiseMax(0.0);
+    w /= w.sum();
+    E.element(i) = e;
+    E.bary.row(i) = w.transpose();
+  };
+  parallel_for(Pts.rows(), [&](Eigen::Index i) {
+    const P p = Pts.row(i).transpose();
     const Vec pv = p;
+    bool found = false;
+    int best = -1;
+    double best_min = -INFINITY;
+    B best_w;
     grid.for_elements(pv, pv, [&](int e) {
-      if (found >= 0) return;
+      if (found) return;
       const B w = barycentric<Dim>(D, e, p);
-      if (w.minCoeff() >= kInside) {
-        found = e;
+      const double m = w.minCoeff();
+      if (m >= kInside) {
+        found = true;
+        store(i, e, w);
+      } else if (m > best_min) {
+        best_min = m;
+        best = e;
         best_w = w;
       }
     });
-    if (found < 0) {
-      // Snap: the nearest point of the domain's boundary within the snap distance.
-      if (!boundary) boundary = std::make_unique<BoundaryGrid<Dim>>(D);
-      const auto [e, c, d] = boundary->nearest(p, snap);
-      if (e < 0) {
-        std::ostringstream s;
-        s << "embed_points: point " << i << " (" << Pts.row(i)
-          << ") lies outside the domain, farther than the snap tolerance " << snap << " ("
-          << snap_tol << " of the domain's diagonal)";
-        throw InvalidInput(s.str());
-      }
-      found = e;
-      best_w = barycentric<Dim>(D, found, c);
-      E.distance(i) = d;
+    // On a face shared by badly shaped elements rounding can exceed kInside in each: the
+    // element that comes closest holds the point.
+    if (!found && best >= 0 && best_min >= -1e-9) store(i, best, best_w);
+  });
+  std::vector<Eigen::Index> outside;
+  for (Eigen::Index i = 0; i < Pts.rows(); ++i)
+    if (E.element(i) < 0) outside.push_back(i);
+  if (outside.empty()) return E;
+  // Snap: the nearest point of the domain's boundary within the snap distance.
+  const BoundaryGrid<Dim> boundary(D);
+  Eigen::VectorXi far = Eigen::VectorXi::Zero(static_cast<Eigen::Index>(outside.size()));
+  parallel_for(static_cast<Eigen::Index>(outside.size()), [&](Eigen::Index k) {
+    const Eigen::Index i = outside[static_cast<size_t>(k)];
+    const auto [e, c, d] = boundary.nearest(Pts.row(i).transpose(), snap);
+    if (e < 0) {
+      far(k) = 1;
+      return;
     }
-    // Rounding can leave a coordinate at -1e-13: clamp so interpolated values stay in the
-    // range of the corners' values.
-    best_w = best_w.cwiseMax(0.0);
-    best_w /= best_w.sum();
-    E.element(i) = found;
-    E.bary.row(i) = best_w.transpose();
-  }
+    store(i, e, barycentric<Dim>(D, e, c));
+    E.distance(i) = d;
+  });
+  for (Eigen::Index k = 0; k < far.size(); ++k)
+    if (far(k)) {
+      const Eigen::Index i = outside[static_cast<size_t>(k)];
+      std::ostringstream s;
+      s << "embed_points: point " << i << " (" << Pts.row(i)
+        << ") lies outside the domain, farther than the snap tolerance " << snap << " (" << snap_tol
+        << " of the domain's diagonal)";
+      throw InvalidInput(s.str());
+    }
   return E;
 }
 

@@ -73,13 +73,14 @@ Solid::Solid(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F, const std::vect
 // Calls fn(component, row of Q, value) for each point of Q in each component's box.
 template <class Fn>
 void for_each_value(const std::vector<std::unique_ptr<Solid::Part>>& parts,
-                    const Eigen::MatrixXd& Q, Fn fn) {
+                    const Eigen::MatrixXd& Q, Fn fn, const std::vector<int>* owner = nullptr) {
   std::vector<Eigen::Index> in;
   for (size_t c = 0; c < parts.size(); ++c) {
     const Solid::Part& p = *parts[c];
     in.clear();
     for (Eigen::Index i = 0; i < Q.rows(); ++i)
-      if ((Q.row(i).transpose().array() >= p.lo.array()).all() &&
+      if ((!owner || (*owner)[static_cast<size_t>(i)] != static_cast<int>(c)) &&
+          (Q.row(i).transpose().array() >= p.lo.array()).all() &&
           (Q.row(i).transpose().array() <= p.hi.array()).all())
         in.push_back(i);
     if (in.empty()) continue;
@@ -105,11 +106,15 @@ Eigen::VectorXd Solid::evaluate(const Eigen::MatrixXd& Q) const {
   return W;
 }
 
-std::vector<std::pair<int, Eigen::Index>> Solid::inside_pairs(const Eigen::MatrixXd& Q) const {
+std::vector<std::pair<int, Eigen::Index>> Solid::inside_pairs(const Eigen::MatrixXd& Q,
+                                                              const std::vector<int>* owner) const {
   std::vector<std::pair<int, Eigen::Index>> out;
-  for_each_value(parts_, Q, [&](Eigen::Index c, Eigen::Index i, double w) {
-    if (std::abs(w) > 0.5) out.emplace_back(static_cast<int>(c), i);
-  });
+  for_each_value(
+      parts_, Q,
+      [&](Eigen::Index c, Eigen::Index i, double w) {
+        if (std::abs(w) > 0.5) out.emplace_back(static_cast<int>(c), i);
+      },
+      owner);
   return out;
 }
 

@@ -31,7 +31,9 @@ class Solid {
   // The same with each component's own value: #Q by #components (0 outside its box).
   Eigen::MatrixXd evaluate_each(const Eigen::MatrixXd& Q) const;
   // Every (component, row of Q) with |w_c(q)| > 1/2: which components hold which points.
-  std::vector<std::pair<int, Eigen::Index>> inside_pairs(const Eigen::MatrixXd& Q) const;
+  // With owner (#Q labels, or -1), a point is not tested against its own component.
+  std::vector<std::pair<int, Eigen::Index>> inside_pairs(
+      const Eigen::MatrixXd& Q, const std::vector<int>* owner = nullptr) const;
   int size() const { return static_cast<int>(parts_.size()); }
 
   struct Part {
