@@ -118,6 +118,11 @@ if(BBW_BUILD_TESTS)
   endif()
 endif()
 
+# The Python module and the Blender add-on (python/bbw.cmake); not in the sanitizer build.
+if(NOT BBW_SANITIZE)
+  include(python/bbw.cmake)
+endif()
+
 option(BBW_FUZZ "Build the libFuzzer targets (needs clang)" OFF)
 if(BBW_FUZZ AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/CMakeLists.txt)
   add_subdirectory(fuzz)
