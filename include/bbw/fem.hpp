@@ -1,5 +1,6 @@
 // FEM operators on a simplicial domain, one dimension-generic code path:
-// triangles in 2D (V #V by 2), tetrahedra in 3D (V #V by 3).
+// triangles in 2D (V #V by 2), tetrahedra in 3D (V #V by 3). Each operator is assembled in
+// O(#T) time; the matrices hold O(#V + #edges) non-zeros.
 #pragma once
 
 #include <Eigen/Core>

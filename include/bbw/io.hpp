@@ -1,6 +1,9 @@
-// Readers and writers. Every reader throws ParseError("FILE:LINE: reason") on malformed
-// input; every writer writes to a temporary file next to the target and renames it into
-// place, so a failed write never leaves a half-written file.
+// Readers and writers (formats: docs/formats.md). Every reader throws
+// ParseError("FILE:LINE: reason") on malformed input (LINE omitted for binary files and
+// missing files). Every writer writes to a temporary file next to the target and renames
+// it into place, so a failed write never leaves a half-written file; it throws Error
+// naming the path when the folder is missing or the write fails, and InvalidInput for
+// arrays it cannot write. Readers and writers take time linear in the file's size.
 #pragma once
 
 #include <Eigen/Core>
@@ -16,6 +19,7 @@ namespace bbw {
 // binary), chosen by extension (case-insensitive). Polygons are fan-triangulated.
 // STL's duplicated corners are merged exactly.
 TriMesh read_triangle_mesh(const std::string& path);
+// V #V by 2 or 3 (2: z = 0), F #F by 3 or more (polygons) 0-based indices into V.
 void write_obj(const std::string& path, const Eigen::MatrixXd& V, const Eigen::MatrixXi& F);
 
 // Tet meshes: Medit ".mesh" (ASCII; Vertices, Triangles, Tetrahedra; 1-based) or TetGen

@@ -50,8 +50,8 @@ TopK truncate_top_k(const Eigen::MatrixXd& W, int k);
 
 // ---------------------------------------------------------------------------------------
 // Storage aligned to 64 bytes (a cache line, an AVX-512 register), for the arrays the
-// skinning kernels stream: 64-byte loads that straddle two lines made the AVX-512 register
-// kernel 12-28% slower in a prototype.
+// skinning kernels stream, so their 64-byte loads do not straddle two cache lines (the
+// effect is measured in docs/performance.md, pose time).
 template <class T>
 struct CacheAlignedAllocator {
   using value_type = T;
@@ -101,7 +101,9 @@ SparseInfluences sparse_influences(const Eigen::MatrixXd& W, double drop = 0.0);
 // ---------------------------------------------------------------------------------------
 // Linear blend skinning: U(v) = sum_s w_vs A_{J_vs} V(v). V is #V by dim (dim 2 or 3),
 // row-major; U is resized to match. T has one transform per handle (>= num_handles).
-// threads: workers over blocks of vertices (0: all hardware threads). Throws InvalidInput
+// threads: workers over blocks of vertices (0: all hardware threads); the result does not
+// depend on the thread count. O(#V k) time, memory-bound: it streams V, the influences and
+// U once (docs/performance.md compares it with a pure memory stream). Throws InvalidInput
 // when sizes disagree.
 template <class Scalar>
 void lbs(const PointsT<Scalar>& V, const FixedInfluences<Scalar>& I, const Pose& T,
