@@ -84,7 +84,7 @@ if(BBW_BUILD_TESTS)
                    ${CMAKE_CURRENT_SOURCE_DIR}/tests/python)
   set_tests_properties(Python.module PROPERTIES ENVIRONMENT "${BBW_PY_TEST_ENV}" TIMEOUT 600)
   find_program(BLENDER_EXECUTABLE blender)
-  if(BLENDER_EXECUTABLE)
+  if(BLENDER_EXECUTABLE AND BBW_ADDON_FILES)
     file(GLOB BBW_BLENDER_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/tests/blender/test_*.py)
     foreach(t ${BBW_BLENDER_TESTS})
       get_filename_component(n ${t} NAME_WE)
@@ -92,7 +92,8 @@ if(BBW_BUILD_TESTS)
                COMMAND ${BLENDER_EXECUTABLE} -b --factory-startup --python-exit-code 1
                        --python ${t})
       set_tests_properties(Blender.${n} PROPERTIES
-        ENVIRONMENT "${BBW_PY_TEST_ENV};BBW_ADDON_ZIP=${BBW_ADDON_ZIP}" TIMEOUT 600)
+        ENVIRONMENT "${BBW_PY_TEST_ENV};BBW_ADDON_ZIP=${BBW_ADDON_ZIP};BLENDER_USER_SCRIPTS=${CMAKE_BINARY_DIR}/blender-user-scripts"
+        TIMEOUT 600)
     endforeach()
   else()
     message(STATUS "bbw: blender not found: the add-on's tests are not registered")

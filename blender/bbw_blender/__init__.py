@@ -1,0 +1,178 @@
+"""bbw for Blender: Object > Parent > With Bounded Biharmonic Weights.
+
+Binds the selected meshes to the active armature with bounded biharmonic weights computed
+by the bbw library's character path (separate, overlapping, open parts are fine), writes
+one vertex group per deforming bone and an Armature modifier on each mesh. See
+docs/blender.md.
+"""
+
+bl_info = {
+    "name": "bbw",
+    "description": "Bounded biharmonic weights: Parent > With Bounded Biharmonic Weights",
+    "author": "the bbw authors",
+    "version": (0, 1, 0),
+    "blender": (3, 4, 0),
+    "location": "View3D > Object > Parent; View3D > Sidebar > bbw",
+    "category": "Rigging",
+}
+
+if "bpy" in locals():  # Blender's add-on reload
+    import importlib
+
+    importlib.reload(core)  # noqa: F821
+else:
+    from . import core
+
+import bpy
+
+
+class BBW_Settings(bpy.types.PropertyGroup):
+    resolution: bpy.props.IntProperty(
+        name="Domain resolution",
+        description="Tetrahedra of the solid the weights are solved on (0: the library's "
+        "default, 50,000); more resolves thin parts and close fingers better, and takes longer",
+        default=0, min=0, soft_max=400000)
+    influences: bpy.props.IntProperty(
+        name="Influences per vertex",
+        description="Bones kept per vertex (continuous top-k truncation, renormalised; 0: "
+        "every non-zero weight)",
+        default=4, min=0, soft_max=8)
+    accuracy: bpy.props.FloatProperty(
+        name="Accuracy",
+        description="KKT relative residual at which the solver certifies the weights (the "
+        "library's tol)",
+        default=core.default_accuracy(), min=1e-14, max=1e-2, precision=10)
+    last_report: bpy.props.StringProperty(
+        name="Last report", description="What the last binding did (JSON)", default="")
+
+
+def _deform_bones_note(arm):
+    n = sum(1 for b in arm.data.bones if b.use_deform)
+    return f"{n} deforming bone{'s' if n != 1 else ''}"
+
+
+class OBJECT_OT_bbw_parent_set(bpy.types.Operator):
+    """Parent the selected meshes to the active armature with bounded biharmonic weights"""
+
+    bl_idname = "object.bbw_parent_set"
+    bl_label = "With Bounded Biharmonic Weights"
+    bl_options = {"REGISTER", "UNDO"}
+
+    _timer = None
+    _job = None
+
+    @classmethod
+    def poll(cls, context):
+        arm = context.active_object
+        return (arm is not None and arm.type == "ARMATURE" and context.mode == "OBJECT"
+                and any(o.type == "MESH" for o in context.selected_objects))
+
+    def _start(self, context):
+        arm = context.active_object
+        meshes = [o for o in context.selected_objects if o.type == "MESH"]
+        s = context.scene.bbw_settings
+        return core.Job(arm, meshes, resolution=s.resolution, influences=s.influences,
+                        accuracy=s.accuracy)
+
+    def _finish(self, context, job):
+        s = context.scene.bbw_settings
+        try:
+            summary = job.apply()
+        except core.BindError as e:
+            self.report({"ERROR"}, str(e))
+            return {"CANCELLED"}
+        s.last_report = summary.to_json()
+        for line in summary.adaptations:
+            self.report({"WARNING"}, "bbw: " + line)
+        self.report({"INFO"}, "bbw: " + summary.brief)
+        return {"FINISHED"}
+
+    def execute(self, context):
+        # Scripts and the redo panel: compute here, blocking.
+        try:
+            job = self._start(context)
+            job.run()
+        except core.BindError as e:
+            self.report({"ERROR"}, str(e))
+            return {"CANCELLED"}
+        return self._finish(context, job)
+
+    def invoke(self, context, event):
+        # The UI: compute in a thread (the library releases the GIL), poll with a timer,
+        # show progress, Esc cancels.
+        try:
+            self._job = self._start(context)
+        except core.BindError as e:
+            self.report({"ERROR"}, str(e))
+            return {"CANCELLED"}
+        self._job.start()
+        wm = context.window_manager
+        wm.progress_begin(0, 100)
+        self._timer = wm.event_timer_add(0.1, window=context.window)
+        wm.modal_handler_add(self)
+        context.workspace.status_text_set("bbw: computing weights (Esc cancels)")
+        return {"RUNNING_MODAL"}
+
+    def _end(self, context):
+        wm = context.window_manager
+        wm.event_timer_remove(self._timer)
+        wm.progress_end()
+        context.workspace.status_text_set(None)
+
+    def modal(self, context, event):
+        job = self._job
+        if event.type == "ESC":
+            job.cancel()
+        if event.type != "TIMER" and event.type != "ESC":
+            return {"PASS_THROUGH"}
+        context.window_manager.progress_update(int(100 * job.fraction))
+        if not job.done():
+            return {"RUNNING_MODAL"}
+        self._end(context)
+        if job.error is not None:
+            self.report({"WARNING"} if job.cancelled else {"ERROR"}, str(job.error))
+            return {"CANCELLED"}
+        return self._finish(context, job)
+
+
+class VIEW3D_PT_bbw(bpy.types.Panel):
+    bl_label = "Bounded Biharmonic Weights"
+    bl_idname = "VIEW3D_PT_bbw"
+    bl_space_type = "VIEW_3D"
+    bl_region_type = "UI"
+    bl_category = "bbw"
+    bl_context = "objectmode"
+
+    def draw(self, context):
+        s = context.scene.bbw_settings
+        col = self.layout.column()
+        col.prop(s, "resolution")
+        col.prop(s, "influences")
+        col.prop(s, "accuracy")
+        arm = context.active_object
+        if arm is not None and arm.type == "ARMATURE":
+            col.label(text=_deform_bones_note(arm))
+        col.operator(OBJECT_OT_bbw_parent_set.bl_idname, text="Bind selected meshes")
+        col.label(text="module: " + core.module_origin())
+
+
+def menu_parent(self, context):
+    self.layout.separator()
+    self.layout.operator(OBJECT_OT_bbw_parent_set.bl_idname)
+
+
+_classes = (BBW_Settings, OBJECT_OT_bbw_parent_set, VIEW3D_PT_bbw)
+
+
+def register():
+    for c in _classes:
+        bpy.utils.register_class(c)
+    bpy.types.Scene.bbw_settings = bpy.props.PointerProperty(type=BBW_Settings)
+    bpy.types.VIEW3D_MT_object_parent.append(menu_parent)
+
+
+def unregister():
+    bpy.types.VIEW3D_MT_object_parent.remove(menu_parent)
+    del bpy.types.Scene.bbw_settings
+    for c in reversed(_classes):
+        bpy.utils.unregister_class(c)
