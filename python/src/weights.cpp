@@ -34,6 +34,7 @@ py::dict report_dict(const WeightsResult& w) {
   }
   j["constrained_vertices"] = w.constrained;
   j["normalize"] = to_string(w.options.normalize);
+  j["accuracy"] = w.options.accuracy;
   j["tol"] = w.options.tol;
   j["threads"] = res.threads;
   j["admm_iterations"] = res.admm_iterations;
@@ -41,6 +42,12 @@ py::dict report_dict(const WeightsResult& w) {
   j["admm_tol"] = res.admm_tol;
   j["status"] = to_string(res.status);
   j["max_kkt"] = res.kkt;
+  // As the CLI's report: the certified bound (None where none could be certified).
+  auto finite_or_none = [](double v) -> py::object {
+    return std::isfinite(v) ? py::object(py::float_(v)) : py::object(py::none());
+  };
+  j["error_bound"] = finite_or_none(res.error_bound);
+  j["lambda_min_bound"] = res.lambda_min_bound;
   j["partition_error"] = res.partition_error;
   j["memory_estimate_bytes"] = res.memory_estimate;
   j["min_weight"] = res.W.size() ? res.W.minCoeff() : 0.0;
@@ -51,6 +58,7 @@ py::dict report_dict(const WeightsResult& w) {
   t["solve_s"] = res.timings.solve;
   t["warm_start_s"] = res.timings.warm_start;
   t["active_set_s"] = res.timings.active_set;
+  t["certify_s"] = res.timings.certify;
   t["total_s"] = res.timings.total;
   j["timings"] = t;
   py::list per;
@@ -62,6 +70,8 @@ py::dict report_dict(const WeightsResult& w) {
     e["iterations"] = h.iterations;
     e["local_iterations"] = h.local_iterations;
     e["kkt"] = h.kkt;
+    e["error_bound"] = finite_or_none(h.output_error_bound);
+    e["raw_error_bound"] = finite_or_none(h.error_bound);
     e["at_lower"] = h.at_lower;
     e["at_upper"] = h.at_upper;
     e["seconds"] = h.seconds;
@@ -88,6 +98,7 @@ py::dict default_solver_options() {
   const BbwOptions d;
   py::dict o;
   o["normalize"] = std::string(to_string(d.normalize));
+  o["accuracy"] = d.accuracy;
   o["tol"] = d.tol;
   o["max_iter"] = d.max_iter;
   o["threads"] = d.threads;
@@ -109,6 +120,8 @@ BbwOptions solver_options(const py::dict& kw) {
     py::handle v = item.second;
     if (k == "normalize")
       o.normalize = parse_normalize(v.cast<std::string>());
+    else if (k == "accuracy")
+      o.accuracy = v.cast<double>();
     else if (k == "tol")
       o.tol = v.cast<double>();
     else if (k == "max_iter")
@@ -154,7 +167,8 @@ void bind_weights(py::module_& m) {
   py::class_<WeightsResult>(m, "WeightsResult", R"(The outcome of weights().
   W          (#V, #W) weights (a view of the result's storage, no copy)
   status     'converged' | 'max_iterations' | 'numerical_failure' | 'cancelled' | 'time_limit'
-  ok         status == 'converged': the KKT certificate holds (kkt <= tol)
+  ok         status == 'converged': every handle's certified error bound <= accuracy (and
+             kkt <= tol when tol > 0; docs/certificate.md)
   kkt        max KKT relative residual over handles (the certificate)
   partition_error  max |sum_j W(i,j) - 1|
   handles    per-handle HandleReport (one for normalize='constraint')

@@ -21,14 +21,15 @@ def test_defaults_are_the_library_options():
     defaults = bbw.default_solver_options()
     for name, value in defaults.items():
         assert sig.parameters[name].default == value
-    assert defaults["tol"] == 1e-8 and defaults["normalize"] == "divide"
+    assert defaults["accuracy"] == 1e-5 and defaults["tol"] == 0.0
+    assert defaults["normalize"] == "divide"
     assert set(bbw.default_meshing_options()) <= set(inspect.signature(bbw.mesh_surface_3d).parameters)
 
 
 def test_points_2d():
     ex = bbw.make_example("bar")
     r = solve(ex)
-    assert r.ok and r.status == "converged" and r.kkt <= 1e-8
+    assert r.ok and r.status == "converged" and r.kkt < 1e-5
     W = r.W
     assert W.shape == (451, 3) and W.dtype == np.float64
     assert not W.flags["OWNDATA"]  # a view of the result's storage, not a copy
@@ -82,7 +83,8 @@ def test_circle_equals_cli(tmp_path, data, cli):
     assert set(ours) == set(theirs)
     for k in ["dim", "vertices", "elements", "handles", "point_handles", "bones",
               "constrained_vertices", "normalize", "tol", "status", "max_kkt", "partition_error",
-              "admm_iterations", "admm_rho_scale", "admm_tol", "min_weight", "max_weight"]:
+              "admm_iterations", "admm_rho_scale", "admm_tol", "min_weight", "max_weight",
+              "accuracy", "error_bound", "lambda_min_bound"]:
         assert ours[k] == theirs[k], k
     for a, c in zip(ours["per_handle"], theirs["per_handle"]):
         for k in ["status", "iterations", "local_iterations", "kkt", "at_lower", "at_upper", "name"]:
