@@ -87,5 +87,6 @@ void bind_weights(py::module_& m);
 void bind_meshing(py::module_& m);
 void bind_skinning(py::module_& m);
 void bind_character(py::module_& m);
+void bind_render(py::module_& m);
 
 }  // namespace bbw::py_bind

@@ -136,7 +136,10 @@ void bind_meshing(py::module_& m) {
       "interpolate",
       [](const Eigen::MatrixXd& V, const Eigen::MatrixXi& T, const Eigen::VectorXi& element,
          const Eigen::MatrixXd& bary, const Eigen::MatrixXd& W) {
-        return interpolate(Domain{V, T}, Embedding{element, bary}, W);
+        Embedding e;
+        e.element = element;
+        e.bary = bary;
+        return interpolate(Domain{V, T}, e, W);
       },
       "V"_a, "T"_a, "element"_a, "bary"_a, "W"_a,
       "Per-vertex values W of the domain at embedded points.");

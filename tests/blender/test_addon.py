@@ -193,6 +193,18 @@ for o in parts:
     check(len(mods) == 1 and mods[0].object == rig and o.parent == rig,
           f"{o.name}: an Armature modifier on the rig, parented to it")
 
+# --- the UI's path: the solve in a thread, cancelled as Esc does ---------------------------------
+import time  # noqa: E402
+
+job = core.Job(rig, parts, resolution=12000, influences=4)
+job.start()
+job.cancel()
+t0 = time.time()
+while not job.done() and time.time() - t0 < 60:
+    time.sleep(0.05)
+check(job.done() and job.cancelled and job.result is None,
+      f"a threaded job stops when cancelled ({job.error})")
+
 # --- posed as bbw deform predicts --------------------------------------------------------------
 rots = [Quaternion((0, 0, 1), 0.4), Quaternion((1, 0, 0), -0.5), Quaternion((0, 1, 0), 0.7),
         Quaternion((0, 0, 1), -0.6)]
