@@ -281,8 +281,31 @@ struct Clipped {
   std::vector<int> origin;
 };
 
-Clipped clip_handles(const Handles& H, const detail::Solid& solid, double margin, double diag,
-                     Adaptations& ad) {
+// Closest point to p on triangle (a, b, c) (Ericson, Real-Time Collision Detection 5.1.5).
+Vec3 closest_on_triangle(const Vec3& p, const Vec3& a, const Vec3& b, const Vec3& c) {
+  const Vec3 ab = b - a, ac = c - a, ap = p - a;
+  const double d1 = ab.dot(ap), d2 = ac.dot(ap);
+  if (d1 <= 0 && d2 <= 0) return a;
+  const Vec3 bp = p - b;
+  const double d3 = ab.dot(bp), d4 = ac.dot(bp);
+  if (d3 >= 0 && d4 <= d3) return b;
+  const double vc = d1 * d4 - d3 * d2;
+  if (vc <= 0 && d1 >= 0 && d3 <= 0) return a + d1 / (d1 - d3) * ab;
+  const Vec3 cp = p - c;
+  const double d5 = ab.dot(cp), d6 = ac.dot(cp);
+  if (d6 >= 0 && d5 <= d6) return c;
+  const double vb = d5 * d2 - d1 * d6;
+  if (vb <= 0 && d2 >= 0 && d6 <= 0) return a + d2 / (d2 - d6) * ac;
+  const double va = d3 * d6 - d5 * d4;
+  if (va <= 0 && (d4 - d3) >= 0 && (d5 - d6) >= 0)
+    return b + (d4 - d3) / ((d4 - d3) + (d5 - d6)) * (c - b);
+  const double den = 1.0 / (va + vb + vc);
+  return a + ab * (vb * den) + ac * (vc * den);
+}
+
+// V, F: the bound solid's surface (outward faces), to move point handles outside it in.
+Clipped clip_handles(const Handles& H, const detail::Solid& solid, const Eigen::MatrixXd& V,
+                     const Eigen::MatrixXi& F, double margin, double diag, Adaptations& ad) {
   Clipped out;
   const int np = static_cast<int>(H.P.size());
   std::vector<Vec3> C;
@@ -299,6 +322,42 @@ Clipped clip_handles(const Handles& H, const detail::Solid& solid, double margin
     Q.row(0) = p.transpose();
     return solid.evaluate(Q)(0) > 0.5;
   };
+  // Point handles outside (a leaf joint past a finger tip): moved to just inside the
+  // nearest point of the surface. Not for cage vertices (the cage is the shape there).
+  for (int j = 0; j < np && H.CE.rows() == 0 && H.CF.rows() == 0; ++j) {
+    const int ci = H.P(j);
+    const Vec3 p = C[static_cast<size_t>(ci)];
+    if (inside(p)) continue;
+    double best = INFINITY;
+    Vec3 q = p, n = Vec3::Zero();
+    for (Eigen::Index f = 0; f < F.rows(); ++f) {
+      const Vec3 a = V.row(F(f, 0)), b = V.row(F(f, 1)), c = V.row(F(f, 2));
+      const Vec3 x = closest_on_triangle(p, a, b, c);
+      const double d = (x - p).squaredNorm();
+      if (d < best) {
+        best = d;
+        q = x;
+        n = (b - a).cross(c - a).normalized();
+      }
+    }
+    const std::string who = H.describe(j);
+    bool moved = false;
+    for (const Vec3& cand : {Vec3(q - margin * n), Vec3(q + margin * (q - p).normalized()),
+                             Vec3(q - 0.25 * margin * n)})
+      if (cand.allFinite() && inside(cand)) {
+        C[static_cast<size_t>(ci)] = cand;
+        moved = true;
+        break;
+      }
+    if (!moved)
+      throw InvalidInput("character_weights: " + who + " at " + fmt_point(p) +
+                         " lies outside the character and no point just inside the nearest "
+                         "skin (" +
+                         fmt_point(q) + ") is inside; move it into the mesh");
+    ad.add("joint_clipped", who + " at " + fmt_point(p) + " lies outside the skin by " +
+                                fmt(std::sqrt(best)) + ": moved to " +
+                                fmt_point(C[static_cast<size_t>(ci)]) + ", just inside");
+  }
   for (Eigen::Index b = 0; b < H.BE.rows(); ++b) {
     const int j = np + static_cast<int>(b);
     const std::string who = H.describe(j);
@@ -588,7 +647,7 @@ CharacterWeights character_weights(const std::vector<SurfacePart>& parts, const 
   const double edge = std::cbrt(6.0 * std::sqrt(2.0) * std::max(max_volume, 1e-300));
   out.timings.domain = since(t_start);
   const auto t_boundary = Clock::now();
-  const Clipped clipped = clip_handles(H, solid, std::min(edge, 0.02 * diag), diag, ad);
+  const Clipped clipped = clip_handles(H, solid, Vm, Fm, std::min(edge, 0.02 * diag), diag, ad);
   out.timings.boundary = since(t_boundary);
 
   // 5. The domain.

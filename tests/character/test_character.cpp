@@ -156,6 +156,24 @@ TEST(CharacterWeights, EndJointOutsideTheSkinIsClipped) {
   EXPECT_THROW(bbw::character_weights(parts, two_bones(1.5), strict), bbw::InvalidInput);
 }
 
+TEST(CharacterWeights, PointHandleOutsideIsMovedJustInside) {
+  // A leaf joint as a point handle 0.1 past the +x tip, and one inside at the -x end.
+  const std::vector<SurfacePart> parts = {body()};
+  bbw::Handles H;
+  H.C.resize(2, 3);
+  H.C << 1.4, 0, 0, -1.0, 0, 0;
+  H.P.resize(2);
+  H.P << 0, 1;
+  const CharacterWeights cw = bbw::character_weights(parts, H, small_options());
+  expect_valid(cw, parts, 2);
+  ASSERT_EQ(count_kind(cw, "joint_clipped"), 1) << all_messages(cw);
+  EXPECT_NE(all_messages(cw).find("point handle 0"), std::string::npos) << all_messages(cw);
+  const double x = cw.domain.handles.C(0, 0);
+  EXPECT_LT(x, 1.3);
+  EXPECT_GT(x, 1.1);
+  EXPECT_GT(cw.W[0](0, 0), 0.95);
+}
+
 TEST(CharacterWeights, BoneLeavingAndReEnteringIsConstrainedInside) {
   // A bent body (two ellipsoids meeting at an angle is not needed): two bodies apart with
   // one bone through both, crossing the gap.
