@@ -94,8 +94,10 @@ TEST_F(CliMesh, MeshThenWeightsOnTheDomainIsCertified) {
 }
 
 TEST_F(CliMesh, HandleOutsideExitsTwoNamingItAndWritesNothing) {
-  const CliRun r =
-      run_bbw("weights " + p("box.obj") + " " + p("outside.tgf") + " -o " + p("W.dmat"), dir_);
+  // Without --strict the character path moves the point inside (tests/character).
+  const CliRun r = run_bbw(
+      "weights " + p("box.obj") + " " + p("outside.tgf") + " -o " + p("W.dmat") + " --strict",
+      dir_);
   EXPECT_EQ(r.code, 2);
   EXPECT_NE(r.err.find("point handle 1"), std::string::npos) << r.err;
   EXPECT_FALSE(fs::exists(dir_ / "W.dmat"));
