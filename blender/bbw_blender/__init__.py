@@ -99,7 +99,10 @@ class OBJECT_OT_bbw_parent_set(bpy.types.Operator):
 
     def invoke(self, context, event):
         # The UI: compute in a thread (the library releases the GIL), poll with a timer,
-        # show progress, Esc cancels.
+        # show progress, Esc cancels. Without a window (blender -b) there is no event loop
+        # to poll from: compute here.
+        if context.window is None:
+            return self.execute(context)
         try:
             self._job = self._start(context)
         except core.BindError as e:

@@ -172,7 +172,7 @@ select_for_parenting()
 s = bpy.context.scene.bbw_settings
 s.resolution, s.influences = 12000, 4
 check(bpy.ops.object.bbw_parent_set.poll(), "the operator is available with meshes and an armature")
-res = bpy.ops.object.bbw_parent_set()
+res = bpy.ops.object.bbw_parent_set("INVOKE_DEFAULT")  # as the menu calls it
 check(res == {"FINISHED"}, f"With Bounded Biharmonic Weights finished ({res})")
 report = json.loads(s.last_report)
 print("bbw report:", report["brief"])
