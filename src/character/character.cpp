@@ -594,8 +594,16 @@ CharacterWeights character_weights(const std::vector<SurfacePart>& parts, const 
                                       part_name(parts, static_cast<size_t>(pq.second)) +
                                       " overlap: the domain is the union of their solids");
   }
-  if (std::none_of(bound.begin(), bound.end(), [](char b) { return b != 0; }))
-    throw InvalidInput("character_weights: no handle lies inside any part of the character");
+  if (std::none_of(bound.begin(), bound.end(), [](char b) { return b != 0; })) {
+    const std::string first =
+        H.P.size() > 0
+            ? H.describe(0) + " at " + fmt_point(H.C.row(H.P(0)).transpose()) +
+                  " lies outside the shape"
+            : H.describe(0) + " from " + fmt_point(H.C.row(H.BE(0, 0)).transpose()) + " to " +
+                  fmt_point(H.C.row(H.BE(0, 1)).transpose()) + " has no point inside the shape";
+    throw InvalidInput("character_weights: no handle lies inside any part of the character (" +
+                       first + (H.num_weights() > 1 ? ", nor does any other handle)" : ")"));
+  }
 
   // 3. The bound solid's surface for the mesher (compacted).
   Eigen::MatrixXd Vm;

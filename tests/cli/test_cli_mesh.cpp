@@ -131,7 +131,10 @@ TEST(HeavyMesh3dCli, ArmWeightsInOneCommand) {
   EXPECT_LE(W.maxCoeff(), 1.0);
   for (Eigen::Index i = 0; i < W.rows(); ++i) ASSERT_NEAR(W.row(i).sum(), 1.0, 1e-12) << i;
   const nlohmann::json j = read_json(dir / "r.json");
-  EXPECT_EQ(j["meshing"]["method"], "tetgen");
+  // The character path: the arm is clean (nothing adapted); at its default size the
+  // surface is finer than the domain, so the winding-number path subsamples it.
+  EXPECT_EQ(j["meshing"]["method"], "winding-number");
+  EXPECT_TRUE(j["adaptations"].empty()) << j["adaptations"].dump();
   fs::remove_all(dir);
 }
 
