@@ -83,6 +83,23 @@ add_executable(bbw ${BBW_CLI_SOURCES})
 target_link_libraries(bbw PRIVATE bbw_core ${BBW_MESHING_TARGETS} CLI11::CLI11 nlohmann_json::nlohmann_json)
 target_compile_options(bbw PRIVATE ${BBW_WARNINGS})
 
+# The viewer `bbw-view` (apps/view, docs/viewer.md): GLFW, OpenGL 3.3 core and Dear ImGui
+# (Debian's libimgui-dev ships the GLFW and OpenGL 3 back-ends in libimgui.a). `bbw view`
+# runs it from beside the bbw binary.
+find_package(OpenGL REQUIRED COMPONENTS OpenGL)
+find_library(GLFW_LIBRARY glfw REQUIRED)
+find_library(IMGUI_LIBRARY imgui REQUIRED)
+find_library(STB_LIBRARY stb REQUIRED)
+find_path(IMGUI_INCLUDE_DIR imgui.h PATH_SUFFIXES imgui REQUIRED)
+file(GLOB BBW_VIEW_SOURCES CONFIGURE_DEPENDS apps/view/*.cpp)
+add_executable(bbw-view ${BBW_VIEW_SOURCES})
+target_include_directories(bbw-view PRIVATE ${IMGUI_INCLUDE_DIR} ${IMGUI_INCLUDE_DIR}/backends ${STB_INCLUDE_DIR})
+target_link_libraries(bbw-view PRIVATE bbw_core ${BBW_MESHING_TARGETS} CLI11::CLI11
+  nlohmann_json::nlohmann_json ${IMGUI_LIBRARY} ${STB_LIBRARY} ${GLFW_LIBRARY} OpenGL::OpenGL
+  ${CMAKE_DL_LIBS})
+target_compile_options(bbw-view PRIVATE ${BBW_WARNINGS})
+add_dependencies(bbw bbw-view)
+
 # Benchmarks of the solver's kernels (Google Benchmark; bench/bench_solve.cpp says what each
 # measures). `bbw bench weights` times the whole solve.
 find_package(benchmark QUIET)
@@ -108,6 +125,10 @@ if(BBW_BUILD_TESTS)
     BBW_SHARED_DATA="${CMAKE_CURRENT_SOURCE_DIR}/../shared/data"
     BBW_CLI="$<TARGET_FILE:bbw>")
   add_dependencies(bbw_tests bbw)
+  # The viewer's tests (tests/view) run bbw-view under xvfb-run.
+  target_compile_definitions(bbw_tests PRIVATE BBW_VIEW="$<TARGET_FILE:bbw-view>")
+  target_include_directories(bbw_tests PRIVATE ${STB_INCLUDE_DIR})
+  target_link_libraries(bbw_tests PRIVATE ${STB_LIBRARY})
   # Heavy cases (real meshes, the armadillo) are tests named Heavy*; the sanitizer
   # build skips them (see scripts/test.sh).
   gtest_discover_tests(bbw_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 1800)

@@ -4,6 +4,7 @@ set -euo pipefail
 pkgs=(build-essential cmake ninja-build pkg-config libeigen3-dev libsuitesparse-dev libopenblas-dev
       libcli11-dev nlohmann-json3-dev libstb-dev libgtest-dev libbenchmark-dev
       libcgal-dev libgmp-dev libmpfr-dev libtet1.5-dev libtinygltf-dev clang libclang-rt-14-dev)
+pkgs+=(libglfw3-dev libimgui-dev libgl-dev libgl1-mesa-dri xvfb xauth)  # the viewer (apps/view)
 missing=()
 for p in "${pkgs[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

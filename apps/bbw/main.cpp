@@ -3,6 +3,8 @@
 #include <cstdio>
 #include <map>
 #include <new>
+#include <unistd.h>
+#include <filesystem>
 
 #include "bbw/error.hpp"
 #include "bbw/examples.hpp"
@@ -92,6 +94,16 @@ void add_meshing_options(CLI::App* app, MeshingOptions& m) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  // `bbw view ...` is the viewer, bbw-view beside this binary (apps/view).
+  if (argc > 1 && std::string(argv[1]) == "view") {
+    std::error_code ec;
+    const std::string viewer =
+        (std::filesystem::read_symlink("/proc/self/exe", ec).parent_path() / "bbw-view").string();
+    argv[1] = const_cast<char*>(viewer.c_str());
+    execv(viewer.c_str(), argv + 1);
+    std::fprintf(stderr, "bbw: error: cannot run the viewer %s\n", viewer.c_str());
+    return kResources;
+  }
   restart_with_huge_pages(argv);
   CLI::App app{"bbw: bounded biharmonic weights for real-time deformation"};
   app.require_subcommand(1);
@@ -205,6 +217,8 @@ int main(int argc, char** argv) {
   exp->add_option("--frame-time", ea.frame_time, "seconds between poses (pose files)")
       ->capture_default_str();
 
+  app.add_subcommand("view", "the interactive viewer: bbw view [SHAPE [HANDLES [W]]] (see "
+                             "docs/viewer.md; bbw view --help)");
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

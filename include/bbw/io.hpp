@@ -44,6 +44,14 @@ std::vector<std::string> domain_files(const std::string& path);
 // are point handles in file order; bones follow in file order.
 Handles read_tgf(const std::string& path);
 
+// Writes H as TGF, readable by read_tgf with the same weight order: the point handles'
+// joints first, in the order of P, then the other joints in the order of C; bones, cage
+// edges and pseudo-edges as flagged edges ("a b bone pseudo cage", 1-based). 2D handles
+// (C with 2 columns) get z = plane_z. TGF cannot hold names, depth values or cage faces:
+// names and depth are not written; a handle set with cage faces (CF), or a joint on a bone
+// that is also a point handle, throws InvalidInput (use JSON).
+void write_handles_tgf(const std::string& path, const Handles& H, double plane_z = 0.0);
+
 // Handles from our JSON schema (see docs/handles-json.md).
 Handles read_handles_json(const std::string& path);
 

@@ -135,6 +135,63 @@ Handles io::read_tgf(const std::string& path, std::string_view text) {
   return H;
 }
 
+void write_handles_tgf(const std::string& path, const Handles& H, double plane_z) {
+  validate_handles(H, path);
+  if (H.CF.rows() > 0)
+    throw InvalidInput(path + ": TGF cannot hold cage faces (" + std::to_string(H.CF.rows()) +
+                       " given); write the handles as JSON");
+  const Eigen::Index n = H.C.rows();
+  std::vector<int> order;  // file position -> index into C
+  std::vector<int> position(static_cast<std::size_t>(n), -1);
+  for (Eigen::Index j = 0; j < H.P.size(); ++j) {
+    position[static_cast<std::size_t>(H.P(j))] = static_cast<int>(order.size());
+    order.push_back(H.P(j));
+  }
+  for (Eigen::Index i = 0; i < H.BE.rows(); ++i)
+    for (int k = 0; k < 2; ++k)
+      if (position[static_cast<std::size_t>(H.BE(i, k))] >= 0 &&
+          position[static_cast<std::size_t>(H.BE(i, k))] < H.P.size())
+        throw InvalidInput(path + ": joint " + std::to_string(H.BE(i, k)) + " of bone " +
+                           std::to_string(i) +
+                           " is also a point handle, which TGF cannot say; write JSON");
+  std::vector<char> on_bone(static_cast<std::size_t>(n), 0);
+  for (Eigen::Index i = 0; i < H.BE.rows(); ++i)
+    on_bone[static_cast<std::size_t>(H.BE(i, 0))] = on_bone[static_cast<std::size_t>(H.BE(i, 1))] =
+        1;
+  for (Eigen::Index c = 0; c < n; ++c)
+    if (position[static_cast<std::size_t>(c)] < 0) {
+      if (!on_bone[static_cast<std::size_t>(c)])
+        throw InvalidInput(path + ": vertex " + std::to_string(c) +
+                           " of C is neither a point handle nor a bone joint; TGF would read "
+                           "it as a point handle");
+      position[static_cast<std::size_t>(c)] = static_cast<int>(order.size());
+      order.push_back(static_cast<int>(c));
+    }
+  std::string out;
+  for (std::size_t f = 0; f < order.size(); ++f) {
+    io::append_int(out, static_cast<long long>(f + 1));
+    for (Eigen::Index k = 0; k < 3; ++k) {
+      out += ' ';
+      io::append_double(out, k < H.C.cols() ? H.C(order[f], k) : plane_z);
+    }
+    out += '\n';
+  }
+  out += "#\n";
+  auto edges = [&](const Eigen::MatrixXi& E, const char* flags) {
+    for (Eigen::Index i = 0; i < E.rows(); ++i) {
+      io::append_int(out, position[static_cast<std::size_t>(E(i, 0))] + 1);
+      out += ' ';
+      io::append_int(out, position[static_cast<std::size_t>(E(i, 1))] + 1);
+      out += flags;
+    }
+  };
+  edges(H.BE, " 1 0 0\n");
+  edges(H.PE, " 0 1 0\n");
+  edges(H.CE, " 0 0 1\n");
+  out += "#\n";
+  write_file_atomic(path, out);
+}
+
 Handles read_handles(const std::string& path) {
   const std::string ext = io::lower_extension(path);
   if (ext == ".tgf") return read_tgf(path);
