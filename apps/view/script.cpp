@@ -155,6 +155,8 @@ int run_script(Viewer& v, GLFWwindow* w, const std::string& path) {
         v.reset_pose_cache();
       } else if (a == "view" && t.size() == 3) {
         v.orbit(num(1) * M_PI / 180.0, num(2) * M_PI / 180.0);
+      } else if (a == "reset-pose") {
+        v.reset_pose();
       } else if (a == "fit") {
         v.fit_view();
       } else if (a == "frames" && t.size() == 2) {

@@ -24,7 +24,7 @@ namespace {
 
 namespace fs = std::filesystem;
 
-struct Run {
+struct ViewRun {
   int code;
   std::string out, err;
 };
@@ -34,7 +34,7 @@ bool have_xvfb() {
 }
 
 // bbw-view ARGS under xvfb-run, software GL, in dir.
-Run view(const std::string& args, const fs::path& dir) {
+ViewRun view(const std::string& args, const fs::path& dir) {
   const std::string cmd = "cd " + dir.string() +
                           " && LIBGL_ALWAYS_SOFTWARE=1 xvfb-run -a -s '-screen 0 1400x1000x24' " +
                           std::string(BBW_VIEW) + " " + args + " > out.txt 2> err.txt";
@@ -112,6 +112,16 @@ void write(const fs::path& p, const std::string& text) {
   std::ofstream(p) << text;
 }
 
+// scripts/screenshots.sh sets BBW_VIEW_SCREENSHOTS to keep the tests' pictures for the docs.
+void keep(const fs::path& png, const std::string& name) {
+  const char* dir = std::getenv("BBW_VIEW_SCREENSHOTS");
+  if (!dir || !*dir) return;
+  std::error_code ec;
+  fs::create_directories(dir, ec);
+  fs::copy_file(png, fs::path(dir) / name, fs::copy_options::overwrite_existing, ec);
+  EXPECT_FALSE(ec) << "cannot keep " << png << ": " << ec.message();
+}
+
 // A scripted run: open, compute (the window drawing meanwhile), drag the right handle up
 // 100 pixels: the shape follows there, its far end stays, the handle is drawn where the
 // viewer says it is.
@@ -125,7 +135,7 @@ TEST(HeavyView, ScriptedDragMovesTheShapeWhereTheHandleWent) {
         "colour shape\n"
         "drag 2 0 -100\n"
         "screenshot moved.png\n");
-  const Run r = view("--script s.txt --size 1000x600", dir.file(""));
+  const ViewRun r = view("--script s.txt --size 1000x600", dir.file(""));
   ASSERT_EQ(r.code, 0) << r.err;
   const Shot a = load(dir.file("rest.png")), b = load(dir.file("moved.png"));
   ASSERT_EQ(a.w, 1000);
@@ -154,9 +164,10 @@ TEST(HeavyView, WeightColourMapWithIsolines) {
   test::TempDir dir;
   write(dir.file("s.txt"),
         "open example:bar\ncompute\nselect 2\ncolour weight\nscreenshot w.png\n");
-  const Run r = view("--script s.txt --size 1000x600", dir.file(""));
+  const ViewRun r = view("--script s.txt --size 1000x600", dir.file(""));
   ASSERT_EQ(r.code, 0) << r.err;
   const Shot s = load(dir.file("w.png"));
+  keep(dir.file("w.png"), "bar-weights.png");
   const int y = static_cast<int>(std::lround(s.hy(0))) - 30;  // a row inside, off the handles
   std::uint8_t c0[3], c1[3];
   colormap(0.0, c0);
@@ -189,7 +200,7 @@ TEST(HeavyView, GpuAndCpuSkinningAgree) {
         "open example:bar\ncompute\ndrag 2 0 -80\nrotate 0 40 0\n"
         "gpu on\nscreenshot g.png\ngpu off\nscreenshot c.png\n"
         "skinning dqs\ngpu on\nscreenshot gd.png\ngpu off\nscreenshot cd.png\n");
-  const Run r = view("--script s.txt --size 900x600", dir.file(""));
+  const ViewRun r = view("--script s.txt --size 900x600", dir.file(""));
   ASSERT_EQ(r.code, 0) << r.err;
   for (auto [g, c] : {std::pair{"g.png", "c.png"}, std::pair{"gd.png", "cd.png"}}) {
     const Shot a = load(dir.file(g)), b = load(dir.file(c));
@@ -215,7 +226,7 @@ TEST(HeavyView, GpuAndCpuSkinningAgree) {
 TEST(HeavyView, PicturePuppetWithPointBoneAndCageHandles) {
   NEED_XVFB();
   test::TempDir dir;
-  const Run p = view("--make-puppet puppet", dir.file(""));
+  const ViewRun p = view("--make-puppet puppet", dir.file(""));
   ASSERT_EQ(p.code, 0) << p.err;
   const Handles H = read_tgf(dir.file("puppet.tgf"));
   ASSERT_EQ(H.P.size(), 5);
@@ -223,11 +234,16 @@ TEST(HeavyView, PicturePuppetWithPointBoneAndCageHandles) {
   ASSERT_EQ(H.CE.rows(), 3);
   write(dir.file("s.txt"),
         "open puppet.png puppet.tgf\nscreenshot before.png\ncompute\n"
-        "drag 0 -60 -80\nscreenshot after.png\n");
-  const Run r = view("--script s.txt --size 1000x700", dir.file(""));
+        "drag 0 -60 -80\nscreenshot after.png\n"
+        "drag 6 40 0\ndrag 1 30 -60\nwireframe on\nscreenshot posed.png\n"
+        "wireframe off\nreset-pose\nselect 5\ncolour weight\nscreenshot weights.png\n");
+  const ViewRun r = view("--script s.txt --size 1000x700", dir.file(""));
   ASSERT_EQ(r.code, 0) << r.err;
   const Shot a = load(dir.file("before.png")), b = load(dir.file("after.png"));
   EXPECT_GT(a.count_shape(), 40000);
+  keep(dir.file("before.png"), "puppet-before.png");
+  keep(dir.file("posed.png"), "puppet-after.png");
+  keep(dir.file("weights.png"), "puppet-weights.png");
   // Handles drawn where they are: points (the hands, the cage's corners), bones at their
   // middles, a cage edge at its middle.
   for (int j = 0; j < 5; ++j)
@@ -269,7 +285,7 @@ TEST(HeavyView, HandlesWithTheMouseComputeAndSave) {
         "tool bone\ndrag-world -0.5 0 0 0 0 0\nclick-at 0.8 0 0\n"
         "tool cage\nclick-at 1.8 0.3 0\nclick-at 1.8 -0.3 0\nkey enter\n"
         "tool select\ncompute\nsave-handles made.tgf\nscreenshot made.png\n");
-  const Run r = view("--script s.txt --size 1000x600", dir.file(""));
+  const ViewRun r = view("--script s.txt --size 1000x600", dir.file(""));
   ASSERT_EQ(r.code, 0) << r.err;
   const Handles H = read_tgf(dir.file("made.tgf"));
   ASSERT_EQ(H.P.size(), 3);   // the point and the cage's two corners
@@ -291,7 +307,7 @@ TEST(HeavyView, PointHandleInsideTheVolume) {
         "open example:bar3d\n"
         "select 0\nkey delete\nselect 0\nkey delete\nselect 0\nkey delete\n"
         "tool point\nclick-at 0.5 0.1 0.2\nsave-handles p.tgf\n");
-  const Run r = view("--script s.txt --size 800x600", dir.file(""));
+  const ViewRun r = view("--script s.txt --size 800x600", dir.file(""));
   ASSERT_EQ(r.code, 0) << r.err;
   const Handles H = read_tgf(dir.file("p.tgf"));
   ASSERT_EQ(H.P.size(), 1);
@@ -308,7 +324,7 @@ TEST(HeavyView, MeshingErrorInTheLibrarysWords) {
   test::TempDir dir;
   ASSERT_EQ(view("--make-puppet puppet", dir.file("")).code, 0);
   write(dir.file("s.txt"), "open puppet.png puppet.tgf\ntool point\nclick-at 4 4 0\ncompute\n");
-  const Run r = view("--script s.txt --size 800x600", dir.file(""));
+  const ViewRun r = view("--script s.txt --size 800x600", dir.file(""));
   EXPECT_EQ(r.code, 2);
   EXPECT_NE(r.err.find("point handle 5"), std::string::npos) << r.err;
   EXPECT_NE(r.err.find("outside"), std::string::npos) << r.err;
@@ -323,13 +339,15 @@ TEST(HeavyView, HandPosedWithPoseFile) {
   test::TempDir dir;
   const std::string mesh = (rigs / "hand.mesh").string(), tgf = (rigs / "hand.tgf").string();
   write(dir.file("s.txt"), "open " + mesh + " " + tgf + "\ncompute\nsave-weights W.dmat\n");
-  const Run c = view("--script s.txt", dir.file(""));
+  const ViewRun c = view("--script s.txt", dir.file(""));
   ASSERT_EQ(c.code, 0) << c.err;
   const std::string base = mesh + " " + tgf + " W.dmat --size 900x700 --screenshot ";
   ASSERT_EQ(view(base + "rest.png", dir.file("")).code, 0);
-  const Run p = view(base + "posed.png --pose " + (rigs / "hand-pose.dmat").string(), dir.file(""));
+  const ViewRun p =
+      view(base + "posed.png --pose " + (rigs / "hand-pose.dmat").string(), dir.file(""));
   ASSERT_EQ(p.code, 0) << p.err;
   const Shot a = load(dir.file("rest.png")), b = load(dir.file("posed.png"));
+  keep(dir.file("posed.png"), "hand-posed.png");
   auto top = [](const Shot& s) {
     for (int y = 0; y < s.h; ++y)
       for (int x = s.vx(); x < s.w; ++x)

@@ -17,7 +17,8 @@ TEST(WriteHandlesTgf, RoundTripKeepsTheWeightOrder) {
   // cage edge and a pseudo-edge among them.
   H.C.resize(6, 2);
   H.C << 0, 0, 1, 0, 2, 0.5, 5, 5, 6, 5, 5, 6.25;
-  H.P = Eigen::Vector3i(5, 3, 4);
+  H.P.resize(3);
+  H.P << 5, 3, 4;
   H.BE.resize(2, 2);
   H.BE << 0, 1, 1, 2;
   H.CE.resize(1, 2);
@@ -47,12 +48,14 @@ TEST(WriteHandlesTgf, RefusesWhatTgfCannotSay) {
   Handles H;
   H.C.resize(3, 3);
   H.C << 0, 0, 0, 1, 0, 0, 0, 1, 0;
-  H.P = Eigen::Vector3i(0, 1, 2);
+  H.P.resize(3);
+  H.P << 0, 1, 2;
   H.CF.resize(1, 3);
   H.CF << 0, 1, 2;
   EXPECT_THROW(write_handles_tgf(dir.file("cf.tgf"), H), InvalidInput);
   H.CF.resize(0, 3);
-  H.P = Eigen::Vector2i(0, 1);  // vertex 2 is nothing
+  H.P.resize(2);  // vertex 2 is nothing
+  H.P << 0, 1;
   EXPECT_THROW(write_handles_tgf(dir.file("orphan.tgf"), H), InvalidInput);
 }
 
