@@ -14,6 +14,7 @@
 #include <nlohmann/json.hpp>
 
 #include "bbw/boundary_conditions.hpp"
+#include "bbw/character.hpp"
 #include "bbw/error.hpp"
 #include "bbw/examples.hpp"
 #include "bbw/io.hpp"
@@ -448,7 +449,8 @@ void Viewer::start_compute() {
   const TriMesh surface = surface_;
   const Shape2D shape = shape2d_;
   const Handles H = H_;
-  worker_ = std::thread([this, kind, domain, surface, shape, H]() {
+  const std::string source = shape_path_;
+  worker_ = std::thread([this, kind, domain, surface, shape, H, source]() {
     ComputeResult r;
     const ProgressFn progress = [this](double f, const char* stage) {
       progress_ = f;
@@ -477,13 +479,21 @@ void Viewer::start_compute() {
         res = bbw(domain.V, domain.T, bc.b, bc.bc, opt);
         r.W = res.W;
       } else if (kind == ShapeKind::surface) {
-        const MeshedDomain md = mesh_surface_3d(surface.V, surface.F, H, mo);
-        r.messages.push_back(brief(md.report, 3));
-        const Embedding E =
-            embed_points(md.domain, surface.V, md.report.method == "tetgen" ? 1e-6 : 0.05);
-        const BoundaryConditions bc = boundary_conditions(md.domain.V, md.domain.T, md.handles);
-        res = bbw(md.domain.V, md.domain.T, bc.b, bc.bc, opt);
-        if (res.W.rows() > 0) r.W = interpolate(md.domain, E, res.W).cwiseMax(0.0).cwiseMin(1.0);
+        // The character path, as `bbw weights SURFACE HANDLES`: adapted where it must be,
+        // each adaptation reported.
+        std::vector<SurfacePart> parts(1);
+        parts[0].name = std::filesystem::path(source).filename().string();
+        parts[0].V = surface.V;
+        parts[0].F = surface.F;
+        CharacterOptions co;
+        co.meshing = mo;
+        co.solve = opt;
+        CharacterWeights cw = character_weights(parts, H, co);
+        r.messages.push_back(brief(cw.domain.report, 3));
+        for (const Adaptation& x : cw.adaptations)
+          r.messages.push_back("adapted (" + x.kind + "): " + x.message);
+        res = std::move(cw.result);
+        r.W = std::move(cw.W[0]);
       } else {
         const MeshedDomain md = mesh_shape_2d(shape, H, mo);
         r.messages.push_back(brief(md.report, 2));
