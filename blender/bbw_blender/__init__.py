@@ -39,9 +39,9 @@ class BBW_Settings(bpy.types.PropertyGroup):
         default=4, min=0, soft_max=8)
     accuracy: bpy.props.FloatProperty(
         name="Accuracy",
-        description="KKT relative residual at which the solver certifies the weights (the "
-        "library's tol)",
-        default=core.default_accuracy(), min=1e-14, max=1e-2, precision=10)
+        description="What the solver certifies: the bound on the weights' error (the "
+        "library's accuracy; with an older library, its KKT tolerance tol)",
+        default=core.default_accuracy(), min=0.0, max=1e-1, precision=10)
     last_report: bpy.props.StringProperty(
         name="Last report", description="What the last binding did (JSON)", default="")
 

@@ -37,8 +37,13 @@ def module_origin():
     return f"{_ORIGIN} ({_bbw.__file__})"
 
 
+# The solver setting the panel's Accuracy sets: the certified error bound `accuracy` where
+# the library has it, else the KKT tolerance `tol` (libraries before the bound).
+ACCURACY_KEY = "accuracy" if "accuracy" in _bbw.SOLVER_DEFAULTS else "tol"
+
+
 def default_accuracy():
-    return float(_bbw.SOLVER_DEFAULTS["tol"])
+    return float(_bbw.SOLVER_DEFAULTS[ACCURACY_KEY])
 
 
 def armature_handles(arm):
@@ -111,7 +116,8 @@ class Job:
     def run(self):
         try:
             r = _bbw.character_weights(self.parts, self.handles,
-                                       target_elements=self.resolution, tol=self.accuracy,
+                                       target_elements=self.resolution,
+                                       **{ACCURACY_KEY: self.accuracy},
                                        progress=self._progress)
             if not r["ok"]:
                 raise BindError(f"bbw: the solver did not certify the weights: {r['brief']}")
