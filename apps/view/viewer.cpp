@@ -1234,8 +1234,8 @@ void Viewer::draw_ui() {
     }
     for (const std::string& m : messages_) ImGui::TextWrapped("%s", m.c_str());
     if (W_.rows() > 0)
-      ImGui::Text("%d influences per vertex, max weight change %.3g", kGpuInfluences,
-                  top_k_deviation_);
+      ImGui::TextWrapped("%d influences per vertex, max weight change %.3g", kGpuInfluences,
+                         top_k_deviation_);
   }
   if (ImGui::CollapsingHeader("View", ImGuiTreeNodeFlags_DefaultOpen)) {
     int c = static_cast<int>(colour);
@@ -1258,8 +1258,8 @@ void Viewer::draw_ui() {
     ImGui::SameLine();
     if (ImGui::Checkbox("GPU skinning", &gpu)) pose_dirty_ = true;
     if (ImGui::Button("Reset pose")) reset_pose();
-    ImGui::Text("frame %.2f ms, skinning (%s) %.2f ms", frame_ms_, gpu ? "GPU upload" : "CPU",
-                skin_ms_);
+    ImGui::TextWrapped("frame %.2f ms, skinning (%s) %.2f ms", frame_ms_,
+                       gpu ? "GPU: pose upload" : "CPU + upload", skin_ms_);
     ImGui::Text("%ld vertices", static_cast<long>(V_.rows()));
   }
   if (!error_.empty()) {
