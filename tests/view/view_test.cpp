@@ -368,3 +368,23 @@ TEST(HeavyView, HandPosedWithPoseFile) {
 
 }  // namespace
 }  // namespace bbw
+
+namespace bbw {
+namespace {
+
+// `bbw view` runs the viewer beside bbw (its help needs no display).
+TEST(ViewCli, BbwViewRunsTheViewer) {
+  test::TempDir dir;
+  const std::string out = dir.file("help.txt");
+  const int status = std::system((std::string(BBW_CLI) + " view --help > " + out).c_str());
+  ASSERT_TRUE(WIFEXITED(status));
+  EXPECT_EQ(WEXITSTATUS(status), 0);
+  std::ifstream f(out);
+  std::stringstream ss;
+  ss << f.rdbuf();
+  EXPECT_NE(ss.str().find("--screenshot"), std::string::npos) << ss.str();
+  EXPECT_NE(ss.str().find("--script"), std::string::npos) << ss.str();
+}
+
+}  // namespace
+}  // namespace bbw
