@@ -39,9 +39,9 @@ class BBW_Settings(bpy.types.PropertyGroup):
         default=4, min=0, soft_max=8)
     accuracy: bpy.props.FloatProperty(
         name="Accuracy",
-        description="KKT relative residual at which the solver certifies the weights (the "
-        "library's tol)",
-        default=core.default_accuracy(), min=1e-14, max=1e-2, precision=10)
+        description="What the solver certifies: the bound on the weights' error (the "
+        "library's accuracy; with an older library, its KKT tolerance tol)",
+        default=core.default_accuracy(), min=0.0, max=1e-1, precision=10)
     last_report: bpy.props.StringProperty(
         name="Last report", description="What the last binding did (JSON)", default="")
 
@@ -99,7 +99,10 @@ class OBJECT_OT_bbw_parent_set(bpy.types.Operator):
 
     def invoke(self, context, event):
         # The UI: compute in a thread (the library releases the GIL), poll with a timer,
-        # show progress, Esc cancels.
+        # show progress, Esc cancels. Without a window (blender -b) there is no event loop
+        # to poll from: compute here.
+        if context.window is None:
+            return self.execute(context)
         try:
             self._job = self._start(context)
         except core.BindError as e:

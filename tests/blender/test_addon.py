@@ -172,7 +172,7 @@ select_for_parenting()
 s = bpy.context.scene.bbw_settings
 s.resolution, s.influences = 12000, 4
 check(bpy.ops.object.bbw_parent_set.poll(), "the operator is available with meshes and an armature")
-res = bpy.ops.object.bbw_parent_set()
+res = bpy.ops.object.bbw_parent_set("INVOKE_DEFAULT")  # as the menu calls it
 check(res == {"FINISHED"}, f"With Bounded Biharmonic Weights finished ({res})")
 report = json.loads(s.last_report)
 print("bbw report:", report["brief"])
@@ -192,6 +192,18 @@ for o in parts:
     mods = [m for m in o.modifiers if m.type == "ARMATURE"]
     check(len(mods) == 1 and mods[0].object == rig and o.parent == rig,
           f"{o.name}: an Armature modifier on the rig, parented to it")
+
+# --- the UI's path: the solve in a thread, cancelled as Esc does ---------------------------------
+import time  # noqa: E402
+
+job = core.Job(rig, parts, resolution=12000, influences=4)
+job.start()
+job.cancel()
+t0 = time.time()
+while not job.done() and time.time() - t0 < 60:
+    time.sleep(0.05)
+check(job.done() and job.cancelled and job.result is None,
+      f"a threaded job stops when cancelled ({job.error})")
 
 # --- posed as bbw deform predicts --------------------------------------------------------------
 rots = [Quaternion((0, 0, 1), 0.4), Quaternion((1, 0, 0), -0.5), Quaternion((0, 1, 0), 0.7),
