@@ -41,6 +41,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <Eigen/Geometry>
 #include <string>
 #include <vector>
 
@@ -64,5 +65,57 @@ std::vector<std::string> example_names();
 // Throws InvalidInput for an unknown name (the message lists the known ones) or a refine
 // out of range.
 Example make_example(const std::string& name = "gingerbread", int refine = 1);
+
+// ---------------------------------------------------------------------------------------
+// The procedural test character: a deliberately messy humanoid as artists assemble them,
+// for `bbw rig`, its tests, `bbw bench rig` and `bbw demo --example character`. y up,
+// facing +z, about 1.8 tall (2 with the hat's end joint), in a T pose.
+//   Skeleton (55 joints): "root" at the origin (a helper on the floor, with no weight in the
+//     input), Hips, Spine, Spine1, Spine2, Neck, Head, HeadTop_End (above the hat, outside
+//     the skin); per side ("Left" at +x, "Right" at -x): Shoulder, Arm, ForeArm, Hand, five
+//     fingers (Thumb, Index, Middle, Ring, Pinky) of joints 1, 2 and 3_End (the tip joint
+//     3 cm beyond the finger tip, outside the skin), UpLeg, Leg, Foot, ToeBase, Toe_End
+//     (beyond the toes).
+//   Parts, in order: "Body" (the smooth union of capsules around the bones, by surface
+//     nets: closed, about 27k vertices at the default spacing), "Teeth" (a box inside the
+//     mouth, 24 vertices: corners repeated per face), "Eye_L", "Eye_R" (UV spheres half
+//     sunk into the head: seam and pole vertices repeated, zero-area pole triangles),
+//     "Hat" (a closed surface of revolution floating 1 cm above the head, textured),
+//     "Hair" (six open quads behind the head, stored without indices), "Belt" (a torus
+//     overlapping the waist with every face flipped inward, and a morph target).
+struct CharacterPart {
+  std::string name, material;
+  Eigen::MatrixXd V;    // #V by 3 positions
+  Eigen::MatrixXd UV;   // #V by 2 texture coordinates
+  Eigen::MatrixXi F;    // #F by 3 triangles
+  bool indexed = true;  // false: written without an index accessor (F is 0 1 2, 3 4 5, ...)
+};
+struct Character {
+  std::vector<std::string> joint_names;
+  std::vector<int> joint_parent;  // -1 for the root
+  Eigen::MatrixXd joint_heads;    // #joints by 3 rest (bind) positions
+  std::vector<CharacterPart> parts;
+};
+// spacing: the body's grid spacing in [0.003, 0.05] (InvalidInput otherwise); vertices
+// scale about as spacing^-2.
+Character make_character(double spacing = 0.0095);
+
+struct CharacterGltfReport {
+  int joints = 0, parts = 0;
+  long vertices = 0, triangles = 0;
+};
+// Writes the character as a skinned glTF (".glb" or ".gltf", atomically): meshes "Body"
+// (primitives body and teeth), "Eyes" (two primitives sharing one vertex set), "Hat",
+// "Hair" (no indices), "Belt" (morph target "loosen"); POSITION, NORMAL, TEXCOORD_0 and
+// rigid JOINTS_0/WEIGHTS_0 (each vertex wholly on the joint owning its nearest bone; end
+// joints and the root own none); five materials, a 16x16 PNG texture on the hat stored
+// in the buffer, names and extras, one skin of every joint, and an animation "wave"
+// (rotations of LeftArm, Head, Spine1). mesh_node is the mesh nodes' transform: identity
+// (the default) keeps them plain scene roots; otherwise the vertices are stored in its
+// inverse's space and the inverse bind matrices include it, so the bind pose is the same
+// (and the validator warns that a skinned mesh's node transform is ignored).
+CharacterGltfReport write_character_gltf(
+    const std::string& path, const Character& ch,
+    const Eigen::Affine3d& mesh_node = Eigen::Affine3d::Identity());
 
 }  // namespace bbw

@@ -17,6 +17,7 @@
 #include "bbw/io.hpp"
 #include "bbw/mesh.hpp"
 #include "bbw/skinning.hpp"
+#include "gltf/gltf_detail.hpp"
 
 namespace bbw {
 
@@ -67,7 +68,33 @@ class BufferBuilder {
   json accessors_ = json::array();
 };
 
-std::string base64(const std::vector<unsigned char>& b) {
+std::string ext_lower(const std::string& path) {
+  std::string e = std::filesystem::path(path).extension().string();
+  std::transform(e.begin(), e.end(), e.begin(), [](unsigned char c) { return std::tolower(c); });
+  return e;
+}
+
+std::string node_name(const Handles& H, int j) {
+  if (j < static_cast<int>(H.names.size()) && !H.names[j].empty()) return H.names[j];
+  const int np = static_cast<int>(H.P.size());
+  return j < np ? "point " + std::to_string(j) : "bone " + std::to_string(j - np);
+}
+
+Eigen::Vector3d pos3(const Eigen::MatrixXd& C, int r) {
+  Eigen::Vector3d p = Eigen::Vector3d::Zero();
+  for (Eigen::Index c = 0; c < std::min<Eigen::Index>(3, C.cols()); ++c) p[c] = C(r, c);
+  return p;
+}
+
+json vec(const Eigen::Vector3d& v) {
+  return json::array({v.x(), v.y(), v.z()});
+}
+
+}  // namespace
+
+// Per vertex, scale the truncated weights to `scale` and round by largest remainder so the
+// integers sum to exactly `scale`. Returns the largest |w - q / scale|.
+std::string gltf_detail::base64(const std::vector<unsigned char>& b) {
   static const char* abc = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
   std::string s;
   s.reserve((b.size() + 2) / 3 * 4);
@@ -94,12 +121,12 @@ std::string base64(const std::vector<unsigned char>& b) {
   return s;
 }
 
-void put_u32(std::string& s, std::uint32_t x) {
+static void put_u32(std::string& s, std::uint32_t x) {
   for (int i = 0; i < 4; ++i) s += static_cast<char>((x >> (8 * i)) & 0xff);
 }
 
 // GLB: 12-byte header, JSON chunk (space padded), BIN chunk (zero padded); little endian.
-std::string glb(std::string js, const std::vector<unsigned char>& bin) {
+std::string gltf_detail::glb(std::string js, const std::vector<unsigned char>& bin) {
   while (js.size() % 4) js += ' ';
   const size_t bin_padded = (bin.size() + 3) / 4 * 4;
   const size_t total = 12 + 8 + js.size() + (bin.empty() ? 0 : 8 + bin_padded);
@@ -122,15 +149,7 @@ std::string glb(std::string js, const std::vector<unsigned char>& bin) {
   return s;
 }
 
-std::string ext_lower(const std::string& path) {
-  std::string e = std::filesystem::path(path).extension().string();
-  std::transform(e.begin(), e.end(), e.begin(), [](unsigned char c) { return std::tolower(c); });
-  return e;
-}
-
-// Per vertex, scale the truncated weights to `scale` and round by largest remainder so the
-// integers sum to exactly `scale`. Returns the largest |w - q / scale|.
-double quantise_row(const double* w, int k, int scale, std::vector<int>& q) {
+double gltf_detail::quantise_row(const double* w, int k, int scale, std::vector<int>& q) {
   double sum = 0.0;
   for (int s = 0; s < k; ++s) sum += w[s];
   std::vector<double> rem(k);
@@ -151,24 +170,6 @@ double quantise_row(const double* w, int k, int scale, std::vector<int>& q) {
   for (int s = 0; s < k; ++s) err = std::max(err, std::abs(w[s] / sum - double(q[s]) / scale));
   return err;
 }
-
-std::string node_name(const Handles& H, int j) {
-  if (j < static_cast<int>(H.names.size()) && !H.names[j].empty()) return H.names[j];
-  const int np = static_cast<int>(H.P.size());
-  return j < np ? "point " + std::to_string(j) : "bone " + std::to_string(j - np);
-}
-
-Eigen::Vector3d pos3(const Eigen::MatrixXd& C, int r) {
-  Eigen::Vector3d p = Eigen::Vector3d::Zero();
-  for (Eigen::Index c = 0; c < std::min<Eigen::Index>(3, C.cols()); ++c) p[c] = C(r, c);
-  return p;
-}
-
-json vec(const Eigen::Vector3d& v) {
-  return json::array({v.x(), v.y(), v.z()});
-}
-
-}  // namespace
 
 BoundarySurface boundary_surface(const Eigen::MatrixXi& T) {
   BoundarySurface s;
@@ -337,7 +338,8 @@ GltfExportReport write_gltf_skin(const std::string& path, const Eigen::MatrixXd&
     std::vector<double> w(k);
     for (int v = 0; v < nv; ++v) {
       for (int s = 0; s < k; ++s) w[s] = top.J(v, s) >= 0 ? top.W(v, s) : 0.0;
-      rep.max_quantisation = std::max(rep.max_quantisation, quantise_row(w.data(), k, scale, q));
+      rep.max_quantisation =
+          std::max(rep.max_quantisation, gltf_detail::quantise_row(w.data(), k, scale, q));
       for (int s = 0; s < k; ++s) {
         wq[size_t(v) * k + s] = q[s];
         jq[size_t(v) * k + s] = q[s] > 0 ? 1 + top.J(v, s) : 0;
@@ -468,12 +470,13 @@ GltfExportReport write_gltf_skin(const std::string& path, const Eigen::MatrixXd&
   const std::string bin_path =
       opt.bin_name.empty() || binary ? std::string() : (out.parent_path() / opt.bin_name).string();
   if (!binary)
-    buffer["uri"] = bin_path.empty() ? "data:application/octet-stream;base64," + base64(buf.bin())
-                                     : opt.bin_name;
+    buffer["uri"] = bin_path.empty()
+                        ? "data:application/octet-stream;base64," + gltf_detail::base64(buf.bin())
+                        : opt.bin_name;
   gltf["buffers"] = json::array({buffer});
 
   if (binary) {
-    write_file_atomic(path, glb(gltf.dump(), buf.bin()));
+    write_file_atomic(path, gltf_detail::glb(gltf.dump(), buf.bin()));
     rep.files = {path};
     return rep;
   }
