@@ -22,6 +22,7 @@ int run_demo(const DemoArgs& a) {
   // The output folder is checked before solving, like every command's outputs.
   if (fs::exists(a.out_dir) && !fs::is_directory(a.out_dir))
     throw InvalidInput(a.out_dir + ": exists and is not a folder (demo writes a folder)");
+  if (a.example == "character") return run_demo_character(a);  // cmd_rig.cpp
   const Example ex = make_example(a.example);
   std::fprintf(stderr, "bbw demo: example '%s': %s\n", ex.name.c_str(), ex.description.c_str());
   const BoundaryConditions bc = boundary_conditions(ex.V, ex.T, ex.H);

@@ -81,4 +81,25 @@ struct ExportArgs {
 };
 int run_export(const ExportArgs& a);
 
+// `bbw rig IN.glb -o OUT.glb` and `bbw bench rig INPUT [SKELETON]` (cmd_rig.cpp).
+struct RigArgs {
+  std::string input, output, report;
+  int influences = 4;
+  std::vector<std::string> exclude_joints;
+  bool strict = false;
+  MeshingOptions meshing;
+  BbwOptions options;
+};
+int run_rig(const RigArgs& a);
+struct BenchRigArgs {
+  std::string input, skeleton;
+  int influences = 4;
+  std::vector<std::string> exclude_joints;
+  MeshingOptions meshing;
+  BbwOptions options;
+};
+int run_bench_rig(const BenchRigArgs& a);
+// `bbw demo --example character` (cmd_rig.cpp): the procedural character rigged and posed.
+int run_demo_character(const DemoArgs& a);
+
 }  // namespace bbw::cli

@@ -173,6 +173,8 @@ int main(int argc, char** argv) {
   add_meshing_options(mesh, ma.meshing, "Meshing");
 
   DemoArgs da;
+  std::vector<std::string> demo_examples = example_names();
+  demo_examples.push_back("character");  // make_character (cmd_rig.cpp)
   CLI::App* demo = app.add_subcommand(
       "demo",
       "a bundled example's weights and its shape posed by them -> a folder of pictures "
@@ -184,7 +186,7 @@ int main(int argc, char** argv) {
       "  bbw demo -o out/demo --example gingerbread");
   demo->add_option("-o,--output", da.out_dir, "output folder")->capture_default_str();
   demo->add_option("--example", da.example, "example name")
-      ->check(CLI::IsMember(example_names()))
+      ->check(CLI::IsMember(demo_examples))
       ->capture_default_str();
   demo->add_option("--threads", da.threads, "worker threads (0: all cores)");
 
@@ -284,6 +286,51 @@ int main(int argc, char** argv) {
   exp->add_option("--frame-time", ea.frame_time, "seconds between poses (pose files)")
       ->capture_default_str();
 
+  // `bbw rig` and `bbw bench rig` (apps/bbw/cmd_rig.cpp, docs/gltf-rig.md).
+  RigArgs ra;
+  std::string r_normalize = "divide", r_max_memory;
+  CLI::App* rig = app.add_subcommand(
+      "rig",
+      "rigged glTF in, rigged glTF out: IN.glb|IN.gltf -> OUT.glb|OUT.gltf with BBW "
+      "skin weights (only JOINTS_n/WEIGHTS_n change)");
+  rig->footer(
+      "Joints map to weight functions as glTF skinning moves vertices (docs/gltf-rig.md).\n"
+      "Example:\n"
+      "  bbw rig character.glb -o rigged.glb --exclude-joints root --report r.json");
+  rig->add_option("IN", ra.input, "rigged glTF (.glb or .gltf) with a skin")->required();
+  rig->add_option("-o,--output", ra.output, "OUT.glb or OUT.gltf")->required();
+  rig->add_option("--influences", ra.influences, "influences per vertex: 4 or 8")
+      ->check(CLI::IsMember({4, 8}))
+      ->capture_default_str();
+  rig->add_option("--exclude-joints", ra.exclude_joints,
+                  "joints that must not deform (weight 0): names or glob patterns, e.g. root "
+                  "'IK_*'");
+  rig->add_option("--report", ra.report, "write a JSON report (joints, adaptations, stages)");
+  add_meshing_options(rig, ra.meshing);
+  rig->add_flag("--strict", ra.strict,
+                "refuse instead of adapting (unbound joints, flipped or floating parts, ...)")
+      ->group(kMeshing);
+  add_solver_options(rig, ra.options, r_normalize, r_max_memory);
+
+  BenchRigArgs bra;
+  std::string br_normalize = "divide", br_max_memory;
+  CLI::App* bench_r = bench->add_subcommand(
+      "rig",
+      "time the whole rig command per stage (read, domain, boundary, solve, embed, "
+      "write): INPUT [SKELETON] -> timings (last line: JSON)");
+  bench_r->footer(
+      "INPUT is a rigged glTF, or a surface (.obj .ply .off .stl) with a SKELETON "
+      "(.tgf/.json).\nExample:\n  bbw bench rig ../shared/data/rigs/arm.obj "
+      "../shared/data/rigs/arm.tgf");
+  bench_r->add_option("INPUT", bra.input, "rigged glTF, or a triangle surface")->required();
+  bench_r->add_option("SKELETON", bra.skeleton, "handles (.tgf or .json) for a surface");
+  bench_r->add_option("--influences", bra.influences, "glTF: influences per vertex: 4 or 8")
+      ->check(CLI::IsMember({4, 8}))
+      ->capture_default_str();
+  bench_r->add_option("--exclude-joints", bra.exclude_joints, "glTF: joints with weight 0");
+  add_meshing_options(bench_r, bra.meshing);
+  add_solver_options(bench_r, bra.options, br_normalize, br_max_memory);
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -299,6 +346,16 @@ int main(int argc, char** argv) {
       return run_weights(wa);
     }
     if (*demo) return run_demo(da);
+    if (*rig) {
+      ra.options.normalize = parse_normalize(r_normalize);
+      ra.options.max_memory = resolve_max_memory(r_max_memory);
+      return run_rig(ra);
+    }
+    if (*bench_r) {
+      bra.options.normalize = parse_normalize(br_normalize);
+      bra.options.max_memory = resolve_max_memory(br_max_memory);
+      return run_bench_rig(bra);
+    }
     if (*mesh) return run_mesh(ma);
     if (*exp) return run_export(ea);
     if (*deform) return run_deform(dfa);

@@ -91,7 +91,7 @@ Example make_example(const std::string& name = "gingerbread", int refine = 1);
 // The procedural test character: a deliberately messy humanoid as artists assemble them,
 // for `bbw rig`, its tests, `bbw bench rig` and `bbw demo --example character`. y up,
 // facing +z, about 1.8 tall (2 with the hat's end joint), in a T pose.
-//   Skeleton (55 joints): "root" at the origin (a helper on the floor, with no weight in the
+//   Skeleton (56 joints): "root" at the origin (a helper on the floor, with no weight in the
 //     input), Hips, Spine, Spine1, Spine2, Neck, Head, HeadTop_End (above the hat, outside
 //     the skin); per side ("Left" at +x, "Right" at -x): Shoulder, Arm, ForeArm, Hand, five
 //     fingers (Thumb, Index, Middle, Ring, Pinky) of joints 1, 2 and 3_End (the tip joint

@@ -1,0 +1,350 @@
+// `bbw rig` (rigged glTF in, rigged glTF out) and `bbw bench rig` (the whole command timed
+// per stage). The work is the library's: read_gltf_rig, character_weights, write_gltf_rig.
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <nlohmann/json.hpp>
+#include <random>
+
+#include "bbw/character.hpp"
+#include "bbw/error.hpp"
+#include "bbw/examples.hpp"
+#include "bbw/gltf_rig.hpp"
+#include "bbw/io.hpp"
+#include "bbw/render.hpp"
+#include "bbw/skinning.hpp"
+#include "cli_common.hpp"
+#include "commands.hpp"
+
+namespace bbw::cli {
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double since(Clock::time_point t) {
+  return std::chrono::duration<double>(Clock::now() - t).count();
+}
+
+std::string ext_lower(const std::string& path) {
+  std::string e = std::filesystem::path(path).extension().string();
+  for (char& c : e) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  return e;
+}
+bool is_gltf(const std::string& path) {
+  const std::string e = ext_lower(path);
+  return e == ".glb" || e == ".gltf";
+}
+
+CharacterWeights bind_character(const std::vector<SurfacePart>& parts, const Handles& H,
+                                const Eigen::VectorXi& groups, const MeshingOptions& meshing,
+                                const BbwOptions& solve, bool strict, const std::string& who,
+                                bool progress) {
+  CharacterOptions co;
+  co.meshing = meshing;
+  co.solve = solve;
+  co.groups = groups;
+  co.strict = strict;
+  ProgressBar bar;
+  if (progress) {
+    co.meshing.progress = bar.fn();
+    co.solve.progress = bar.fn();
+  }
+  try {
+    CharacterWeights cw = character_weights(parts, H, co);
+    bar.finish();
+    return cw;
+  } catch (const InvalidInput& e) {
+    throw InvalidInput(who + ": " + e.what());
+  }
+}
+
+void print_adaptations(const char* cmd, const std::vector<std::string>& notes,
+                       const std::vector<Adaptation>& ads) {
+  constexpr size_t kShown = 20;
+  size_t shown = 0;
+  for (const std::string& n : notes)
+    if (shown++ < kShown) std::fprintf(stderr, "bbw %s: joint mapping: %s\n", cmd, n.c_str());
+  for (const Adaptation& x : ads)
+    if (shown++ < kShown)
+      std::fprintf(stderr, "bbw %s: adapted (%s): %s\n", cmd, x.kind.c_str(), x.message.c_str());
+  if (shown > kShown)
+    std::fprintf(stderr, "bbw %s: ... and %zu more (all in --report)\n", cmd, shown - kShown);
+  if (!ads.empty() || !notes.empty())
+    std::fprintf(stderr,
+                 "bbw %s: %zu joint-mapping notes, %zu adaptations (--strict refuses them "
+                 "instead)\n",
+                 cmd, notes.size(), ads.size());
+}
+
+nlohmann::json joints_json(const GltfRig& rig) {
+  nlohmann::json js = nlohmann::json::array();
+  for (const GltfJoint& j : rig.joints)
+    js.push_back({{"name", j.name},
+                  {"node", j.node},
+                  {"binding", to_string(j.binding)},
+                  {"weight_function", j.group},
+                  {"head", {j.head.x(), j.head.y(), j.head.z()}}});
+  return js;
+}
+
+// --strict: a joint the mapping left unbound (not excluded) is refused like an adaptation.
+void refuse_unbound(const GltfRig& rig, bool strict) {
+  if (!strict) return;
+  for (const GltfJoint& j : rig.joints)
+    if (j.binding == GltfJoint::Binding::unbound)
+      throw InvalidInput(rig.path + ": joint '" + j.name +
+                         "' could not be bound (--strict; without it the joint gets weight 0): " +
+                         (rig.notes.empty() ? std::string() : rig.notes.front()));
+}
+
+}  // namespace
+
+int run_rig(const RigArgs& a) {
+  refuse_overwrite_inputs({a.output, a.report}, {a.input});
+  refuse_same_output(a.output, a.report);
+  if (!is_gltf(a.output)) throw Error(a.output + ": the output must be .glb or .gltf");
+  if (a.influences != 4 && a.influences != 8) throw Error("--influences must be 4 or 8");
+  const Clock::time_point t0 = Clock::now();
+  GltfRigOptions ro;
+  ro.exclude_joints = a.exclude_joints;
+  const GltfRig rig = read_gltf_rig(a.input, ro);
+  const double t_read = since(t0);
+  refuse_unbound(rig, a.strict);
+  long nv = 0;
+  for (const GltfPart& p : rig.parts) nv += p.V.rows();
+  std::fprintf(stderr, "bbw rig: %s: %zu parts, %ld vertices, %zu joints, %zu weight functions\n",
+               a.input.c_str(), rig.parts.size(), nv, rig.joints.size(), rig.group_joint.size());
+  const CharacterWeights cw = bind_character(rig.surface_parts(), rig.handles, rig.groups,
+                                             a.meshing, a.options, a.strict, a.input, true);
+  std::fprintf(stderr, "bbw rig: %s\n", meshing_brief(cw.domain.report, 3).c_str());
+  print_adaptations("rig", rig.notes, cw.adaptations);
+  const CharacterTimings& t = cw.timings;
+  const BbwResult& res = cw.result;
+  std::fprintf(stderr, "bbw rig: %s\n", res.brief_report().c_str());
+  GltfRigWriteReport wr;
+  double t_write = 0.0;
+  if (res.ok()) {
+    const Clock::time_point tw = Clock::now();
+    GltfRigWriteOptions wo;
+    wo.influences = a.influences;
+    wr = write_gltf_rig(a.output, rig, cw.W, wo);
+    t_write = since(tw);
+  }
+  const double total = since(t0);
+  std::fprintf(stderr,
+               "bbw rig: stages: read %.2f s, domain %.2f s, boundary %.2f s, solve %.2f s, "
+               "embed %.2f s, write %.2f s, total %.2f s\n",
+               t_read, t.domain, t.boundary, t.solve, t.embed, t_write, total);
+  if (!a.report.empty()) {
+    const Domain& D = cw.domain.domain;
+    nlohmann::json j = report_json(D.V, D.T, cw.domain.handles, cw.bc, a.options, res);
+    j["input"] = a.input;
+    j["output"] = res.ok() ? a.output : "";
+    j["meshing"] = meshing_json(cw.domain.report);
+    j["joints"] = joints_json(rig);
+    j["joint_mapping_notes"] = rig.notes;
+    nlohmann::json ads = nlohmann::json::array();
+    for (const Adaptation& x : cw.adaptations)
+      ads.push_back({{"kind", x.kind}, {"message", x.message}});
+    j["adaptations"] = ads;
+    nlohmann::json parts = nlohmann::json::array();
+    for (const GltfPart& p : rig.parts)
+      parts.push_back({{"name", p.name}, {"vertices", p.V.rows()}, {"triangles", p.F.rows()}});
+    j["parts"] = parts;
+    j["influences"] = a.influences;
+    j["max_truncation_deviation"] = wr.max_deviation;
+    j["max_quantisation"] = wr.max_quantisation;
+    j["write_notes"] = wr.notes;
+    j["stages"] = {{"read_s", t_read},   {"domain_s", t.domain}, {"boundary_s", t.boundary},
+                   {"solve_s", t.solve}, {"embed_s", t.embed},   {"write_s", t_write},
+                   {"total_s", total}};
+    write_file_atomic(a.report, j.dump(2) + "\n");
+  }
+  if (!res.ok()) {
+    std::fprintf(stderr,
+                 "bbw rig: error: the solver did not certify the weights (status %s, KKT %.3g > "
+                 "tol %.3g); %s not written\n",
+                 to_string(res.status), res.kkt, a.options.tol, a.output.c_str());
+    return kNotConverged;
+  }
+  for (const std::string& n : wr.notes) std::fprintf(stderr, "bbw rig: %s\n", n.c_str());
+  std::fprintf(stderr, "bbw rig: wrote %s (%d influences per vertex, %ld vertices)\n",
+               a.output.c_str(), a.influences, wr.vertices);
+  return kOk;
+}
+
+int run_bench_rig(const BenchRigArgs& a) {
+  namespace fs = std::filesystem;
+  const bool gltf = is_gltf(a.input);
+  if (!gltf && a.skeleton.empty())
+    throw Error(a.input + ": a surface needs a SKELETON (.tgf or .json); a glTF brings its own");
+  std::random_device rd;
+  const fs::path tmp =
+      fs::temp_directory_path() / ("bbw-bench-rig-" + std::to_string(rd()) + std::to_string(rd()));
+  fs::create_directories(tmp);
+  struct Cleanup {
+    fs::path p;
+    ~Cleanup() {
+      std::error_code ec;
+      fs::remove_all(p, ec);
+    }
+  } cleanup{tmp};
+
+  const Clock::time_point t0 = Clock::now();
+  GltfRig rig;
+  std::vector<SurfacePart> parts;
+  Handles H;
+  Eigen::VectorXi groups;
+  if (gltf) {
+    GltfRigOptions ro;
+    ro.exclude_joints = a.exclude_joints;
+    rig = read_gltf_rig(a.input, ro);
+    parts = rig.surface_parts();
+    H = rig.handles;
+    groups = rig.groups;
+  } else {
+    const TriMesh m = read_triangle_mesh(a.input);
+    H = read_handles(a.skeleton);
+    validate_handles(H, a.skeleton);
+    parts.push_back({fs::path(a.input).filename().string(), m.V, m.F});
+  }
+  const double t_read = since(t0);
+  const CharacterWeights cw =
+      bind_character(parts, H, groups, a.meshing, a.options, false, a.input, false);
+  const Clock::time_point tw = Clock::now();
+  if (cw.result.ok()) {
+    if (gltf) {
+      GltfRigWriteOptions wo;
+      wo.influences = a.influences;
+      write_gltf_rig((tmp / ("out" + ext_lower(a.input))).string(), rig, cw.W, wo);
+    } else {
+      write_weights((tmp / "weights.dmat").string(), cw.W[0], false);
+    }
+  }
+  const double t_write = since(tw), total = since(t0);
+  const CharacterTimings& t = cw.timings;
+  long nv = 0;
+  for (const SurfacePart& p : parts) nv += p.V.rows();
+  std::fprintf(stderr, "bench rig: %s%s%s: %zu parts, %ld vertices, %d weight functions\n",
+               a.input.c_str(), gltf ? "" : " + ", gltf ? "" : a.skeleton.c_str(), parts.size(), nv,
+               static_cast<int>(cw.W.empty() ? 0 : cw.W[0].cols()));
+  std::fprintf(stderr, "bench rig: domain %ld vertices, %ld tets (%s)\n",
+               static_cast<long>(cw.domain.domain.V.rows()),
+               static_cast<long>(cw.domain.domain.T.rows()), cw.domain.report.method.c_str());
+  std::fprintf(stderr, "bench rig: %s; %zu adaptations\n", cw.result.brief_report().c_str(),
+               cw.adaptations.size());
+  const std::pair<const char*, double> stages[] = {
+      {"read", t_read},   {"domain", t.domain}, {"boundary", t.boundary}, {"solve", t.solve},
+      {"embed", t.embed}, {"write", t_write},   {"total", total}};
+  for (const auto& [name, s] : stages)
+    std::fprintf(
+        stderr, "bench rig: %-9s %8.3f s%s\n", name, s,
+        std::string(name) == "total"
+            ? ""
+            : ("  (" + std::to_string(static_cast<int>(100.0 * s / total + 0.5)) + "%)").c_str());
+  nlohmann::json j = {{"input", a.input},
+                      {"skeleton", a.skeleton},
+                      {"parts", parts.size()},
+                      {"vertices", nv},
+                      {"weight_functions", cw.W.empty() ? 0 : cw.W[0].cols()},
+                      {"domain_vertices", cw.domain.domain.V.rows()},
+                      {"domain_elements", cw.domain.domain.T.rows()},
+                      {"status", to_string(cw.result.status)},
+                      {"max_kkt", cw.result.kkt},
+                      {"threads", cw.result.threads},
+                      {"adaptations", cw.adaptations.size()}};
+  for (const auto& [name, s] : stages) j[std::string(name) + "_s"] = s;
+  j["embed_fraction"] = total > 0 ? t.embed / total : 0.0;
+  std::printf("%s\n", j.dump().c_str());
+  return cw.result.ok() ? kOk : kNotConverged;
+}
+
+int run_demo_character(const DemoArgs& a) {
+  namespace fs = std::filesystem;
+  if (fs::exists(a.out_dir) && !fs::is_directory(a.out_dir))
+    throw InvalidInput(a.out_dir + ": exists and is not a folder (demo writes a folder)");
+  std::error_code ec;
+  fs::create_directories(a.out_dir, ec);
+  if (ec) throw InvalidInput(a.out_dir + ": cannot create the folder: " + ec.message());
+  const std::string dir = a.out_dir + "/";
+  const Character ch = make_character();
+  const CharacterGltfReport cr = write_character_gltf(dir + "character.glb", ch);
+  std::fprintf(stderr,
+               "bbw demo: example 'character': a messy procedural humanoid, %d joints, %d "
+               "parts, %ld vertices (%scharacter.glb)\n",
+               cr.joints, cr.parts, cr.vertices, dir.c_str());
+  RigArgs ra;
+  ra.input = dir + "character.glb";
+  ra.output = dir + "character_rigged.glb";
+  ra.report = dir + "report.json";
+  ra.exclude_joints = {"root"};
+  ra.options.threads = a.threads;
+  const int rc = run_rig(ra);
+  if (rc != kOk) return rc;
+
+  // A pose: the left arm raised, the right forearm bent, the head turned, a step.
+  const GltfRig rig = read_gltf_rig(ra.output);
+  auto joint = [&](const std::string& n) {
+    for (size_t j = 0; j < rig.joints.size(); ++j)
+      if (rig.joints[j].name == n) return static_cast<int>(j);
+    throw InvalidInput("demo: the character has no joint " + n);
+  };
+  using Q = Eigen::Quaterniond;
+  using A = Eigen::AngleAxisd;
+  const std::vector<std::pair<int, Q>> rot = {
+      {joint("LeftArm"), Q(A(0.8, Eigen::Vector3d::UnitZ()))},
+      {joint("RightForeArm"), Q(A(1.2, Eigen::Vector3d::UnitY()))},
+      {joint("Head"), Q(A(0.5, Eigen::Vector3d::UnitY()))},
+      {joint("Spine1"), Q(A(0.25, Eigen::Vector3d::UnitX()))},
+      {joint("LeftUpLeg"), Q(A(-0.6, Eigen::Vector3d::UnitX()))},
+      {joint("LeftLeg"), Q(A(0.7, Eigen::Vector3d::UnitX()))},
+      {joint("LeftHandIndex1"), Q(A(-0.8, Eigen::Vector3d::UnitZ()))},
+      {joint("LeftHandMiddle1"), Q(A(-0.8, Eigen::Vector3d::UnitZ()))}};
+  const std::vector<Eigen::Affine3d> T = gltf_skinning_transforms(rig, rot);
+  const Pose rest(rig.joints.size(), Eigen::Affine3d::Identity());
+  const Eigen::MatrixXd palette = handle_colors(static_cast<int>(rig.joints.size()));
+  std::vector<Eigen::MatrixXd> Vs[2];
+  std::vector<Eigen::MatrixXd> Cs;
+  std::vector<Eigen::MatrixXi> Fs;
+  for (const GltfPart& p : rig.parts) {
+    // The stored influences as a dense #V by #joints matrix.
+    Eigen::MatrixXd W =
+        Eigen::MatrixXd::Zero(p.V.rows(), static_cast<Eigen::Index>(rig.joints.size()));
+    for (Eigen::Index v = 0; v < p.V.rows(); ++v)
+      for (Eigen::Index s = 0; s < p.J.cols(); ++s)
+        if (p.J(v, s) >= 0) W(v, p.J(v, s)) += p.W(v, s);
+    Vs[0].push_back(p.V);
+    Vs[1].push_back(lbs(p.V, W, T, a.threads));
+    Cs.push_back(blend_colors(W, palette));
+    Fs.push_back(p.F);
+  }
+  // One mesh of all parts, rest and posed side by side in one view.
+  auto concat = [&](const std::vector<Eigen::MatrixXd>& parts, Eigen::MatrixXi* F) {
+    Eigen::Index n = 0, nf = 0;
+    for (size_t i = 0; i < parts.size(); ++i) n += parts[i].rows(), nf += Fs[i].rows();
+    Eigen::MatrixXd out(n, parts[0].cols());
+    if (F) F->resize(nf, 3);
+    n = nf = 0;
+    for (size_t i = 0; i < parts.size(); ++i) {
+      out.middleRows(n, parts[i].rows()) = parts[i];
+      if (F) F->middleRows(nf, Fs[i].rows()) = Fs[i].array() + static_cast<int>(n);
+      n += parts[i].rows();
+      nf += Fs[i].rows();
+    }
+    return out;
+  };
+  Eigen::MatrixXi F;
+  const Eigen::MatrixXd V0 = concat(Vs[0], &F), V1 = concat(Vs[1], nullptr),
+                        C = concat(Cs, nullptr);
+  const View view = fit_view({V0, V1}, 480, 480);
+  const Image im0 = render_colors(V0, F, C, view), im1 = render_colors(V1, F, C, view);
+  write_png(dir + "character.png", contact_sheet({im0, im1}, {"rest", "posed"}, 2, false));
+  write_obj(dir + "character_posed.obj", V1, F);
+  std::printf(
+      "wrote %scharacter.glb, %scharacter_rigged.glb, %sreport.json, %scharacter.png, "
+      "%scharacter_posed.obj\n",
+      dir.c_str(), dir.c_str(), dir.c_str(), dir.c_str(), dir.c_str());
+  return kOk;
+}
+
+}  // namespace bbw::cli
