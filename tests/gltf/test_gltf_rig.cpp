@@ -421,3 +421,41 @@ TEST(GltfRig, BadInputsNameTheFile) {
   EXPECT_THROW(write_gltf_rig(dir / "o.glb", rig, {}), InvalidInput);
   EXPECT_FALSE(std::filesystem::exists(dir / "o.glb"));
 }
+
+// The whole command on the character at its default resolution (a coarser body thins the
+// gap between palm and fingers until a finger bone leaves the solid): the
+// validator's 0/0, only the influences changed, every vertex weighted, the floating hat
+// and the eyes moving with the head.
+TEST(HeavyGltfRig, RigCommandOnTheCharacter) {
+  REQUIRE_GLTF_VALIDATOR();
+  TempDir dir;
+  write_character_gltf(dir / "c.glb", make_character());
+  const gltf_test::Run r =
+      gltf_test::run(std::string(BBW_CLI) + " rig " + gltf_test::quote(dir / "c.glb") + " -o " +
+                     gltf_test::quote(dir / "out.glb") + " --exclude-joints root --report " +
+                     gltf_test::quote(dir / "r.json"));
+  ASSERT_EQ(r.rc, 0) << r.out;
+  EXPECT_TRUE(gltf_test::validator_clean(dir / "out.glb"));
+  EXPECT_TRUE(same_asset_but_influences(dir / "c.glb", dir / "out.glb"));
+  const GltfRig back = read_gltf_rig(dir / "out.glb");
+  const int head = joint_index(back, "Head"), neck = joint_index(back, "Neck");
+  for (const GltfPart& p : back.parts) {
+    double head_share = 0.0;
+    for (Eigen::Index v = 0; v < p.V.rows(); ++v) {
+      double sum = 0.0;
+      for (Eigen::Index s = 0; s < p.W.cols(); ++s) {
+        sum += p.W(v, s);
+        if (p.J(v, s) == head || p.J(v, s) == neck) head_share += p.W(v, s);
+      }
+      ASSERT_NEAR(sum, 1.0, 1e-9) << p.name << " vertex " << v;
+    }
+    head_share /= p.V.rows();
+    if (p.name.find("'Hat'") != std::string::npos || p.name.find("'Eyes'") != std::string::npos) {
+      EXPECT_GT(head_share, 0.9) << p.name;
+    }
+  }
+  std::ifstream f(dir / "r.json");
+  const nlohmann::json rep = nlohmann::json::parse(f);
+  EXPECT_FALSE(rep["adaptations"].empty());
+  EXPECT_EQ(rep["joints"].size(), back.joints.size());
+}
