@@ -43,8 +43,11 @@ struct CharacterOptions {
 
 // One change made to the input so it could be bound, in words a user understands.
 struct Adaptation {
-  // "flipped_part", "joined_part", "inherited_part", "joint_clipped", "bone_clipped",
-  // "duplicate_vertices", "degenerate_faces", "open_part", "self_intersection", ...
+  // One of: "flipped_part", "inconsistent_orientation", "overlapping_parts",
+  // "inherited_part" (no bone reaches it: each vertex takes the weights of the nearest
+  // point of the bound solid), "dropped_component", "joint_clipped", "bone_clipped",
+  // "duplicate_vertices", "degenerate_faces", "duplicate_faces", "open_part",
+  // "nonmanifold_edges", "self_intersection", "loose_vertices" (docs/characters.md).
   std::string kind;
   std::string message;  // e.g. "part 'eye_L' (482 vertices) touches no bone: joined ..."
 };
