@@ -11,6 +11,7 @@
 #include <cstdio>
 #include <map>
 #include <numeric>
+#include <set>
 #include <unordered_map>
 
 #include "bbw/boundary_conditions.hpp"
@@ -581,18 +582,24 @@ CharacterWeights character_weights(const std::vector<SurfacePart>& parts, const 
           stack.push_back(d);
         }
     }
-    // Report overlaps between parts (one line per pair of parts).
-    std::map<std::pair<int, int>, int> pairs;
+    // Report overlaps: one line per pair of parts, or of components within a part.
+    std::set<std::pair<std::string, std::string>> pairs;
     for (int c = 0; c < nc; ++c)
       for (int d : touches[static_cast<size_t>(c)]) {
-        const int pc = s.comps[static_cast<size_t>(c)].part,
-                  pd = s.comps[static_cast<size_t>(d)].part;
-        if (pc < pd) pairs[{pc, pd}] = 1;
+        const Component& a = s.comps[static_cast<size_t>(c)];
+        const Component& b = s.comps[static_cast<size_t>(d)];
+        if (a.part != b.part) {
+          if (a.part < b.part)
+            pairs.emplace(part_name(parts, static_cast<size_t>(a.part)),
+                          part_name(parts, static_cast<size_t>(b.part)));
+        } else if (c < d) {
+          const int n = s.comps_in_part[static_cast<size_t>(a.part)];
+          pairs.emplace(a.label(parts, n), b.label(parts, n));
+        }
       }
-    for (const auto& [pq, one] : pairs)
-      ad.add("overlapping_parts", part_name(parts, static_cast<size_t>(pq.first)) + " and " +
-                                      part_name(parts, static_cast<size_t>(pq.second)) +
-                                      " overlap: the domain is the union of their solids");
+    for (const auto& [a, b] : pairs)
+      ad.add("overlapping_parts",
+             a + " and " + b + " overlap: the domain is the union of their solids");
   }
   if (std::none_of(bound.begin(), bound.end(), [](char b) { return b != 0; })) {
     const std::string first =
