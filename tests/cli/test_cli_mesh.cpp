@@ -89,7 +89,8 @@ TEST_F(CliMesh, MeshThenWeightsOnTheDomainIsCertified) {
   ASSERT_EQ(r.code, 0) << r.err;
   const nlohmann::json w = read_json(dir_ / "w.json");
   EXPECT_EQ(w["status"], "converged");
-  EXPECT_LE(w["max_kkt"].get<double>(), 1e-8);
+  // Certified at the default --accuracy 1e-5: the bound on max |W - W*|.
+  EXPECT_LE(w["error_bound"].get<double>(), 1e-5);
   EXPECT_EQ(w["vertices"], m["vertices"]);
 }
 

@@ -162,7 +162,8 @@ bbw::BbwResult check_and_solve(const bbw::Shape2D& shape, const bbw::MeshedDomai
   for (size_t j = 0; j < res.handles.size(); ++j) {
     EXPECT_EQ(res.handles[j].status, bbw::SolveStatus::converged)
         << H.describe(static_cast<int>(j));
-    EXPECT_LE(res.handles[j].kkt, 1e-8) << H.describe(static_cast<int>(j));
+    // Certified at the default stopping rule: the bound on max |w - w*|.
+    EXPECT_LE(res.handles[j].error_bound, opt.accuracy) << H.describe(static_cast<int>(j));
   }
   EXPECT_GE(res.W.minCoeff(), -1e-12);
   EXPECT_LE(res.W.maxCoeff(), 1.0 + 1e-12);
