@@ -1,10 +1,10 @@
 // bbw: bounded biharmonic weights from the command line.
+#include <unistd.h>
 #include <CLI/CLI.hpp>
 #include <cstdio>
+#include <filesystem>
 #include <map>
 #include <new>
-#include <unistd.h>
-#include <filesystem>
 
 #include "bbw/error.hpp"
 #include "bbw/examples.hpp"
@@ -349,8 +349,9 @@ int main(int argc, char** argv) {
   add_meshing_options(bench_r, bra.meshing);
   add_solver_options(bench_r, bra.options, br_normalize, br_max_memory);
 
-  app.add_subcommand("view", "the interactive viewer: bbw view [SHAPE [HANDLES [W]]] (see "
-                             "docs/viewer.md; bbw view --help)");
+  app.add_subcommand("view",
+                     "the interactive viewer: bbw view [SHAPE [HANDLES [W]]] (see "
+                     "docs/viewer.md; bbw view --help)");
 
   try {
     app.parse(argc, argv);
