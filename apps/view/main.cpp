@@ -27,7 +27,7 @@ void on_mouse_button(GLFWwindow* w, int button, int action, int mods) {
   glfwGetCursorPos(w, &x, &y);
   // A release always reaches the viewer (a drag that ends over the panel still ends).
   if (action == GLFW_PRESS && ImGui::GetIO().WantCaptureMouse) return;
-  g_viewer->mouse_button(button, action == GLFW_PRESS, (mods & GLFW_MOD_SHIFT) != 0, x, y);
+  g_viewer->mouse_button(button, action == GLFW_PRESS, mods, x, y);
 }
 void on_cursor(GLFWwindow*, double x, double y) {
   g_viewer->mouse_move(x, y);
@@ -56,10 +56,12 @@ int main(int argc, char** argv) {
   long bench_vertices = 1000000;
   app.add_option("SHAPE", shape,
                  "shape: triangle mesh (.obj .off .ply .stl), tet mesh (.mesh .node .ele), "
-                 ".svg, .png, or example:NAME");
+                 ".svg, .png, example:NAME, or a scene (.json saved by the viewer)");
   app.add_option("HANDLES", handles, "handles (.tgf or .json)");
   app.add_option("W", weights, "weights (.dmat), one row per vertex of SHAPE");
-  app.add_option("--pose", pose, "pose: .json, relative bone rotations (.dmat) or .bvh (frame 0)");
+  app.add_option(
+      "--pose", pose,
+      "pose: .json, relative bone rotations (.dmat) or a .bvh motion (frame 0; play it in the UI)");
   app.add_option("--screenshot", shot, "render one frame to this PNG and exit");
   app.add_option("--size", size, "window size WxH")->capture_default_str();
   app.add_option("--script", script, "run the actions in FILE (docs/viewer.md), then exit");

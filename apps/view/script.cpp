@@ -28,16 +28,16 @@ bool on_off(const std::string& s, bool& out) {
 
 // Presses the left button at a, moves to b in steps (a frame each), releases.
 void drag(Viewer& v, GLFWwindow* w, const Eigen::Vector2d& a, const Eigen::Vector2d& b,
-          bool shift) {
+          int mods = 0) {
   v.mouse_move(a.x(), a.y());
-  v.mouse_button(GLFW_MOUSE_BUTTON_LEFT, true, shift, a.x(), a.y());
+  v.mouse_button(GLFW_MOUSE_BUTTON_LEFT, true, mods, a.x(), a.y());
   const int steps = 10;
   for (int s = 1; s <= steps; ++s) {
     const Eigen::Vector2d p = a + (b - a) * (double(s) / steps);
     v.mouse_move(p.x(), p.y());
     one_frame(v, w);
   }
-  v.mouse_button(GLFW_MOUSE_BUTTON_LEFT, false, shift, b.x(), b.y());
+  v.mouse_button(GLFW_MOUSE_BUTTON_LEFT, false, mods, b.x(), b.y());
 }
 
 }  // namespace
@@ -79,6 +79,24 @@ int run_script(Viewer& v, GLFWwindow* w, const std::string& path) {
         ok = v.save_handles(t[1]);
       } else if (a == "save-weights" && t.size() == 2) {
         ok = v.save_weights(t[1]);
+      } else if (a == "save-scene" && (t.size() == 2 || (t.size() == 3 && t[2] == "embed"))) {
+        ok = v.save_scene(t[1], t.size() == 3);
+      } else if (a == "scene" && t.size() == 2) {
+        ok = v.load_scene(t[1]);
+      } else if (a == "export-obj" && t.size() == 2) {
+        ok = v.export_obj(t[1]);
+      } else if (a == "export-gltf" && t.size() == 2) {
+        ok = v.export_gltf(t[1]);
+      } else if (a == "rename" && t.size() >= 3) {
+        std::string name = t[2];
+        for (std::size_t k = 3; k < t.size(); ++k) name += " " + t[k];
+        ok = v.rename(std::stoi(t[1]), name);
+      } else if (a == "depth" && t.size() == 3) {
+        ok = v.set_depth(std::stoi(t[1]), num(2));
+      } else if (a == "frame" && t.size() == 2) {
+        ok = v.set_motion_frame(std::stoi(t[1]));
+      } else if ((a == "play" || a == "pause") && t.size() == 1) {
+        v.playing = a == "play";
       } else if (a == "tool" && t.size() == 2) {
         const std::string& n = t[1];
         if (n == "select")
@@ -95,22 +113,27 @@ int run_script(Viewer& v, GLFWwindow* w, const std::string& path) {
       } else if ((a == "click" || a == "click-at") && t.size() >= 3) {
         Eigen::Vector2d p(num(1), num(2));
         if (a == "click-at") p = v.screen_of(Eigen::Vector3d(num(1), num(2), num(3)));
-        drag(v, w, p, p, false);
+        drag(v, w, p, p);
       } else if (a == "drag-from" && t.size() == 5) {
-        drag(v, w, {num(1), num(2)}, {num(3), num(4)}, false);
+        drag(v, w, {num(1), num(2)}, {num(3), num(4)});
       } else if (a == "drag-world" && t.size() == 7) {
-        drag(v, w, v.screen_of({num(1), num(2), num(3)}), v.screen_of({num(4), num(5), num(6)}),
-             false);
-      } else if ((a == "drag" || a == "rotate") && t.size() == 4) {
+        drag(v, w, v.screen_of({num(1), num(2), num(3)}), v.screen_of({num(4), num(5), num(6)}));
+      } else if ((a == "drag" || a == "rotate" || a == "scale") && t.size() == 4) {
         const int j = std::stoi(t[1]);
         if (j < 0 || j >= v.handles().num_weights()) return bad("no handle " + t[1]);
         const auto s = v.handle_screen(j);
         // A bone is taken near its child joint, so the drag turns it about its parent.
         const Eigen::Vector2d p = s.size() == 1 ? s[0] : s[0] + 0.8 * (s[1] - s[0]);
-        drag(v, w, p, p + Eigen::Vector2d(num(2), num(3)), a == "rotate");
+        drag(v, w, p, p + Eigen::Vector2d(num(2), num(3)),
+             a == "rotate"  ? kModShift
+             : a == "scale" ? kModCtrl
+                            : 0);
       } else if (a == "key" && t.size() == 2) {
         const std::string& k = t[1];
         const int code = k == "delete"   ? GLFW_KEY_DELETE
+                         : k == "space"  ? GLFW_KEY_SPACE
+                         : k == "left"   ? GLFW_KEY_LEFT
+                         : k == "right"  ? GLFW_KEY_RIGHT
                          : k == "enter"  ? GLFW_KEY_ENTER
                          : k == "escape" ? GLFW_KEY_ESCAPE
                          : k == "tab"    ? GLFW_KEY_TAB

@@ -38,33 +38,15 @@ bool is_tet_ext(const std::string& e) {
   return e == ".mesh" || e == ".node" || e == ".ele";
 }
 
-// A distinct colour per handle (golden-ratio hues).
+// A distinct colour per handle (golden-ratio hues, HSV with s = 0.65, v = 0.95).
 Eigen::Vector3f handle_colour(int j) {
   const double h = std::fmod(0.13 + 0.618033988749895 * j, 1.0) * 6.0;
   const double s = 0.65, v = 0.95;
-  const int i = static_cast<int>(h);
-  const double f = h - i, p = v * (1 - s), q = v * (1 - s * f), t = v * (1 - s * (1 - f));
-  double r = v, g = t, b = p;
-  switch (i % 6) {
-    case 1:
-      r = q, g = v, b = p;
-      break;
-    case 2:
-      r = p, g = v, b = t;
-      break;
-    case 3:
-      r = p, g = q, b = v;
-      break;
-    case 4:
-      r = t, g = p, b = v;
-      break;
-    case 5:
-      r = v, g = p, b = q;
-      break;
-    default:
-      break;
-  }
-  return Eigen::Vector3f(float(r), float(g), float(b));
+  auto channel = [&](double n) {
+    const double k = std::fmod(n + h, 6.0);
+    return static_cast<float>(v - v * s * std::clamp(std::min(k, 4.0 - k), 0.0, 1.0));
+  };
+  return Eigen::Vector3f(channel(5), channel(3), channel(1));
 }
 
 Eigen::Vector3d row3(const Eigen::MatrixXd& C, Eigen::Index i) {
@@ -162,7 +144,8 @@ void Viewer::clear() {
   H_ = Handles{};
   H_.C.resize(0, 2);
   W_.resize(0, 0);
-  file_pose_.reset();
+  motion_.reset();
+  motion_path_.clear();
   selected_ = dragging_ = chain_joint_ = -1;
   cage_vertices_.clear();
   error_.clear();
@@ -188,19 +171,39 @@ void Viewer::set_display(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F) {
   pose_dirty_ = true;
 }
 
+void Viewer::show_domain(const Domain& d) {
+  kind_ = ShapeKind::domain;
+  dim_ = d.V.cols() == 2 ? 2 : 3;
+  domain_ = d;
+  Eigen::MatrixXd V3 = Eigen::MatrixXd::Zero(d.V.rows(), 3);
+  V3.leftCols(d.V.cols()) = d.V;
+  set_display(V3, dim_ == 2 ? d.T : boundary_faces(d.T));
+}
+
+void Viewer::show_triangles(const TriMesh& m, const std::string& source) {
+  if (m.V.rows() > 0 && is_planar(m.V)) {
+    const Domain d{m.V.leftCols(2), m.F};
+    validate_domain(d, source);
+    show_domain(d);
+    plane_z_ = m.V(0, 2);
+  } else {
+    kind_ = ShapeKind::surface;
+    dim_ = 3;
+    surface_ = m;
+    set_display(m.V, m.F);
+  }
+}
+
 bool Viewer::open(const std::string& shape, const std::string& handles,
                   const std::string& weights) {
+  if (lower_ext(shape) == ".json" && handles.empty() && weights.empty() && is_scene_file(shape))
+    return load_scene(shape);
   clear();
   try {
     const std::string e = lower_ext(shape);
     if (shape.rfind("example:", 0) == 0) {
       const Example ex = make_example(shape.substr(8));
-      kind_ = ShapeKind::domain;
-      dim_ = ex.V.cols() == 2 ? 2 : 3;
-      domain_ = Domain{ex.V, ex.T};
-      Eigen::MatrixXd V3 = Eigen::MatrixXd::Zero(ex.V.rows(), 3);
-      V3.leftCols(ex.V.cols()) = ex.V;
-      set_display(V3, dim_ == 2 ? ex.T : boundary_faces(ex.T));
+      show_domain(Domain{ex.V, ex.T});
       H_ = ex.H;
     } else if (e == ".png") {
       shape2d_ = read_png_shape(shape);
@@ -223,27 +226,9 @@ bool Viewer::open(const std::string& shape, const std::string& handles,
     } else if (is_tet_ext(e)) {
       DomainFile d = read_domain(shape);
       validate_domain(d.domain, shape);
-      kind_ = ShapeKind::domain;
-      dim_ = 3;
-      domain_ = d.domain;
-      set_display(d.domain.V, boundary_faces(d.domain.T));
+      show_domain(d.domain);
     } else if (is_tri_ext(e)) {
-      TriMesh m = read_triangle_mesh(shape);
-      if (m.V.rows() > 0 && is_planar(m.V)) {
-        kind_ = ShapeKind::domain;
-        dim_ = 2;
-        plane_z_ = m.V(0, 2);
-        domain_ = Domain{m.V.leftCols(2), m.F};
-        validate_domain(domain_, shape);
-        Eigen::MatrixXd V3 = m.V;
-        V3.col(2).setZero();
-        set_display(V3, m.F);
-      } else {
-        kind_ = ShapeKind::surface;
-        dim_ = 3;
-        surface_ = m;
-        set_display(m.V, m.F);
-      }
+      show_triangles(read_triangle_mesh(shape), shape);
     } else {
       throw Error(shape + ": unknown shape format '" + e +
                   "' (expected .obj .off .ply .stl .mesh .node .ele .svg .png)");
@@ -263,6 +248,7 @@ bool Viewer::open(const std::string& shape, const std::string& handles,
 
 bool Viewer::open_any(const std::string& path) {
   const std::string e = lower_ext(path);
+  if (e == ".json" && is_scene_file(path)) return load_scene(path);
   if (e == ".tgf" || e == ".json") {
     // A JSON file is a handle file unless handles are open and it reads as a pose.
     if (e == ".json" && H_.num_weights() > 0) {
@@ -331,12 +317,11 @@ bool Viewer::load_pose(const std::string& path) {
     const std::string e = lower_ext(path);
     if (e == ".dmat") {
       bone_dq_ = read_bone_rotations(path, H_);
-      file_pose_.reset();
+      std::fill(bone_dt_.begin(), bone_dt_.end(), Eigen::Vector3d::Zero());
     } else if (e == ".json") {
-      file_pose_ = read_pose(path, H_);
+      set_pose(read_pose(path, H_));
     } else if (e == ".bvh") {
-      const Motion M = read_bvh(path);
-      file_pose_ = motion_frame_pose(H_, M, 0);
+      return load_motion(path);
     } else {
       throw Error(path + ": unknown pose format (expected .json, .dmat or .bvh)");
     }
@@ -381,22 +366,65 @@ void Viewer::handles_changed() {
     W_.resize(0, 0);
     scene_->clear_influences();
   }
-  point_t_.assign(static_cast<std::size_t>(H_.P.size()), Eigen::Vector3d::Zero());
-  point_r_.assign(static_cast<std::size_t>(H_.P.size()), Eigen::Quaterniond::Identity());
+  point_T_.assign(static_cast<std::size_t>(H_.P.size()), Eigen::Affine3d::Identity());
   bone_dq_.assign(static_cast<std::size_t>(H_.BE.rows()), Eigen::Quaterniond::Identity());
   bone_dt_.assign(static_cast<std::size_t>(H_.BE.rows()), Eigen::Vector3d::Zero());
-  file_pose_.reset();
+  // A motion plays on the skeleton it was loaded for.
+  motion_.reset();
+  motion_path_.clear();
+  playing = false;
   if (selected_ >= m) selected_ = m - 1;
   pose_dirty_ = true;
   update_colours();
 }
 
 void Viewer::reset_pose() {
-  std::fill(point_t_.begin(), point_t_.end(), Eigen::Vector3d::Zero());
-  std::fill(point_r_.begin(), point_r_.end(), Eigen::Quaterniond::Identity());
+  std::fill(point_T_.begin(), point_T_.end(), Eigen::Affine3d::Identity());
   std::fill(bone_dq_.begin(), bone_dq_.end(), Eigen::Quaterniond::Identity());
   std::fill(bone_dt_.begin(), bone_dt_.end(), Eigen::Vector3d::Zero());
-  file_pose_.reset();
+  playing = false;
+  frame_ = 0;
+  pose_dirty_ = true;
+}
+
+void Viewer::set_pose(const Pose& T) {
+  const int np = static_cast<int>(H_.P.size());
+  if (static_cast<int>(T.size()) != H_.num_weights())
+    return fail("a pose of " + std::to_string(T.size()) + " transforms for " +
+                std::to_string(H_.num_weights()) + " handles");
+  for (int j = 0; j < np; ++j)
+    point_T_[static_cast<std::size_t>(j)] = T[static_cast<std::size_t>(j)];
+  // Bones: the forward-kinematics state that reproduces T (exactly for rigid transforms):
+  // dQ_i = Q_p^-1 Q_i, and the parent joint r's move dT_i = A_p^-1 (T_i r) - r (roots: A_p
+  // the identity).
+  const Eigen::VectorXi parents = bone_parents(H_);
+  std::vector<int> scaled;
+  auto rotation = [](const Eigen::Affine3d& A) {
+    Eigen::JacobiSVD<Eigen::Matrix3d> svd(A.linear(), Eigen::ComputeFullU | Eigen::ComputeFullV);
+    Eigen::Matrix3d R = svd.matrixU() * svd.matrixV().transpose();
+    if (R.determinant() < 0) {
+      Eigen::Matrix3d U = svd.matrixU();
+      U.col(2) *= -1;
+      R = U * svd.matrixV().transpose();
+    }
+    return Eigen::Quaterniond(R).normalized();
+  };
+  for (Eigen::Index i = 0; i < H_.BE.rows(); ++i) {
+    const Eigen::Affine3d& Ti = T[static_cast<std::size_t>(np + i)];
+    const Eigen::Matrix3d L = Ti.linear();
+    if ((L.transpose() * L - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff() > 1e-6)
+      scaled.push_back(static_cast<int>(np + i));
+    const int p = parents(i);
+    const Eigen::Affine3d Ap =
+        p < 0 ? Eigen::Affine3d::Identity() : T[static_cast<std::size_t>(np + p)];
+    const Eigen::Vector3d r = row3(H_.C, H_.BE(i, 0));
+    bone_dq_[static_cast<std::size_t>(i)] =
+        (p < 0 ? rotation(Ti) : rotation(Ap).conjugate() * rotation(Ti)).normalized();
+    bone_dt_[static_cast<std::size_t>(i)] = Ap.inverse() * (Ti * r) - r;
+  }
+  for (int j : scaled)
+    messages_.push_back(H_.describe(j) +
+                        ": the pose scales or shears it; the viewer keeps its rotation");
   pose_dirty_ = true;
 }
 
@@ -423,6 +451,86 @@ void Viewer::update_colours() {
   Eigen::MatrixXf palette(W_.cols(), 3);
   for (int j = 0; j < W_.cols(); ++j) palette.row(j) = handle_colour(j).transpose();
   scene_->set_colours(W_.cast<float>() * palette);
+}
+
+void Viewer::ensure_names() {
+  const int np = static_cast<int>(H_.P.size());
+  if (static_cast<int>(H_.names.size()) == H_.num_weights()) return;
+  H_.names.resize(static_cast<std::size_t>(H_.num_weights()));
+  for (int j = 0; j < H_.num_weights(); ++j)
+    if (H_.names[static_cast<std::size_t>(j)].empty())
+      H_.names[static_cast<std::size_t>(j)] =
+          j < np ? "point " + std::to_string(j) : "bone " + std::to_string(j - np);
+}
+
+bool Viewer::rename(int j, const std::string& name) {
+  if (j < 0 || j >= H_.num_weights()) return fail("no handle " + std::to_string(j)), false;
+  ensure_names();
+  H_.names[static_cast<std::size_t>(j)] = name;
+  name_of_ = -1;  // the panel's name field shows it
+  return true;
+}
+
+bool Viewer::set_depth(int j, double depth) {
+  if (j < 0 || j >= H_.num_weights()) return fail("no handle " + std::to_string(j)), false;
+  if (dim_ != 2) return fail("depth values are for 2D shapes"), false;
+  if (H_.depth.size() != H_.num_weights()) H_.depth = Eigen::VectorXd::Zero(H_.num_weights());
+  H_.depth(j) = depth;
+  return true;
+}
+
+bool Viewer::load_motion(const std::string& path) {
+  try {
+    Motion M = read_bvh(path);
+    if (M.num_frames() == 0) throw ParseError(path, 0, "the motion has no frames");
+    (void)motion_frame_rotations(H_, M, 0);  // its joints drive this rig's bones (by name)
+    motion_ = std::move(M);
+    motion_path_ = path;
+  } catch (const std::exception& ex) {
+    fail(ex.what());
+    return false;
+  }
+  return set_motion_frame(0);
+}
+
+bool Viewer::set_motion_frame(int f) {
+  if (!motion_) return fail("no motion loaded (a .bvh)"), false;
+  if (f < 0 || f >= motion_->num_frames())
+    return fail(motion_path_ + ": no frame " + std::to_string(f) + " (it has " +
+                std::to_string(motion_->num_frames()) + ")"),
+           false;
+  try {
+    // The bones' rotations, and each root's joint move (the pose's displacement of it).
+    bone_dq_ = motion_frame_rotations(H_, *motion_, f);
+    const Pose T = motion_frame_pose(H_, *motion_, f);
+    const Eigen::VectorXi parents = bone_parents(H_);
+    const int np = static_cast<int>(H_.P.size());
+    for (Eigen::Index i = 0; i < H_.BE.rows(); ++i) {
+      const Eigen::Vector3d r = row3(H_.C, H_.BE(i, 0));
+      bone_dt_[static_cast<std::size_t>(i)] =
+          parents(i) < 0 ? Eigen::Vector3d(T[static_cast<std::size_t>(np + i)] * r - r)
+                         : Eigen::Vector3d::Zero();
+    }
+  } catch (const std::exception& ex) {
+    fail(ex.what());
+    return false;
+  }
+  frame_ = f;
+  pose_dirty_ = true;
+  return true;
+}
+
+void Viewer::drawn_surface(Eigen::VectorXi& used, Eigen::MatrixXi& F) const {
+  std::vector<int> map(static_cast<std::size_t>(V_.rows()), -1);
+  for (Eigen::Index k = 0; k < F_.size(); ++k) map[static_cast<std::size_t>(F_(k))] = 0;
+  int n = 0;
+  for (int& m : map)
+    if (m == 0) m = n++;
+  used.resize(n);
+  for (Eigen::Index v = 0; v < V_.rows(); ++v)
+    if (map[static_cast<std::size_t>(v)] >= 0) used(map[static_cast<std::size_t>(v)]) = int(v);
+  F.resize(F_.rows(), 3);
+  for (Eigen::Index k = 0; k < F_.size(); ++k) F(k) = map[static_cast<std::size_t>(F_(k))];
 }
 
 void Viewer::select(int j) {
@@ -568,27 +676,19 @@ Eigen::Vector3d Viewer::posed(int j, const Eigen::Vector3d& rest) const {
 void Viewer::compute_pose() {
   const int m = H_.num_weights();
   const int np = static_cast<int>(H_.P.size());
-  if (file_pose_ && static_cast<int>(file_pose_->size()) == m) {
-    T_ = *file_pose_;
-  } else {
-    T_.assign(static_cast<std::size_t>(m), Eigen::Affine3d::Identity());
-    if (H_.BE.rows() > 0) {
-      try {
-        const Pose fk = forward_kinematics(H_, bone_dq_, bone_dt_);
-        for (int j = np; j < m; ++j)
-          T_[static_cast<std::size_t>(j)] = fk[static_cast<std::size_t>(j)];
-      } catch (const std::exception& ex) {
-        fail(ex.what());
-      }
+  T_.assign(static_cast<std::size_t>(m), Eigen::Affine3d::Identity());
+  if (H_.BE.rows() > 0) {
+    try {
+      const Pose fk = forward_kinematics(H_, bone_dq_, bone_dt_);
+      for (int j = np; j < m; ++j)
+        T_[static_cast<std::size_t>(j)] = fk[static_cast<std::size_t>(j)];
+    } catch (const std::exception& ex) {
+      fail(ex.what());
     }
-    for (int j = 0; j < np; ++j) {
-      const Eigen::Vector3d c = rest_centre(j);
-      T_[static_cast<std::size_t>(j)] =
-          Eigen::Translation3d(c + point_t_[static_cast<std::size_t>(j)]) *
-          point_r_[static_cast<std::size_t>(j)] * Eigen::Translation3d(-c);
-    }
-    if (pseudo_edges && H_.PE.rows() > 0) T_ = pseudo_edge_rotations(H_, T_);
   }
+  for (int j = 0; j < np; ++j)
+    T_[static_cast<std::size_t>(j)] = point_T_[static_cast<std::size_t>(j)];
+  if (pseudo_edges && H_.PE.rows() > 0) T_ = pseudo_edge_rotations(H_, T_);
   if (T_.empty()) T_.assign(1, Eigen::Affine3d::Identity());
 }
 
@@ -900,7 +1000,7 @@ int Viewer::pick_joint(double x, double y) const {
 
 // -------------------------------------------------------------------------------- input
 
-void Viewer::mouse_button(int button, bool press, bool shift, double x, double y) {
+void Viewer::mouse_button(int button, bool press, int mods, double x, double y) {
   const Eigen::Vector2d m(x, y);
   if (!press) {
     if (button == GLFW_MOUSE_BUTTON_LEFT && tool == Tool::add_bone && dragging_ == -2) {
@@ -952,7 +1052,9 @@ void Viewer::mouse_button(int button, bool press, bool shift, double x, double y
       if (j >= 0) {
         select(j);
         dragging_ = j;
-        drag_rotate_ = shift;
+        drag_mode_ = (mods & kModShift)              ? DragMode::rotate
+                     : (mods & (kModCtrl | kModAlt)) ? DragMode::scale
+                                                     : DragMode::move;
       } else if (dim_ == 3) {
         orbiting_ = true;
       } else {
@@ -1013,7 +1115,7 @@ void Viewer::mouse_move(double x, double y) {
   if (dragging_ >= 0 && dragging_ < H_.num_weights()) {
     const int j = dragging_;
     const int np = static_cast<int>(H_.P.size());
-    file_pose_.reset();
+    playing = false;  // a drag takes over from the motion
     int vx, vy, vw, vh;
     scene_viewport(vx, vy, vw, vh);
     Eigen::Vector3d axis = Eigen::Vector3d::UnitZ();
@@ -1023,20 +1125,28 @@ void Viewer::mouse_move(double x, double y) {
       axis = -dir;
     }
     if (j < np) {
-      const Eigen::Vector3d c = posed(j, rest_centre(j));
-      if (drag_rotate_) {
+      // Each move composes a world-space change onto the handle's transform: a
+      // translation, or a rotation / scaling about its posed centre c.
+      Eigen::Affine3d& A = point_T_[static_cast<std::size_t>(j)];
+      const Eigen::Vector3d c = A * rest_centre(j);
+      if (drag_mode_ == DragMode::rotate) {
         const double angle = d.x() * 0.01 * (y_down_ ? 1.0 : -1.0);
-        point_r_[static_cast<std::size_t>(j)] = Eigen::Quaterniond(Eigen::AngleAxisd(angle, axis)) *
-                                                point_r_[static_cast<std::size_t>(j)];
+        A = Eigen::Translation3d(c) * Eigen::AngleAxisd(angle, axis) * Eigen::Translation3d(-c) * A;
+      } else if (drag_mode_ == DragMode::scale) {
+        // Right or up grows, left or down shrinks (1% a pixel); 2D in the plane only.
+        const double f = std::exp(0.01 * (d.x() - d.y()));
+        const Eigen::Vector3d s(f, f, dim_ == 2 ? 1.0 : f);
+        A = Eigen::Translation3d(c) * Eigen::Scaling(s) * Eigen::Translation3d(-c) * A;
       } else {
-        point_t_[static_cast<std::size_t>(j)] +=
-            on_view_plane(x, y, c) - on_view_plane(last_mouse_.x(), last_mouse_.y(), c);
+        A = Eigen::Translation3d(on_view_plane(x, y, c) -
+                                 on_view_plane(last_mouse_.x(), last_mouse_.y(), c)) *
+            A;
       }
     } else {
       const int i = j - np;
       const Eigen::VectorXi parents = bone_parents(H_);
       const Eigen::Vector3d p = posed(j, row3(H_.C, H_.BE(i, 0)));
-      if (drag_rotate_ && parents(i) < 0) {
+      if (drag_mode_ == DragMode::rotate && parents(i) < 0) {
         bone_dt_[static_cast<std::size_t>(i)] +=
             on_view_plane(x, y, p) - on_view_plane(last_mouse_.x(), last_mouse_.y(), p);
       } else {
@@ -1115,6 +1225,16 @@ void Viewer::key(int k, bool press) {
     case GLFW_KEY_3:
       colour = ColourMode::blend;
       break;
+    case GLFW_KEY_SPACE:
+      if (motion_) playing = !playing, play_clock_ = 0.0;
+      break;
+    case GLFW_KEY_LEFT:
+    case GLFW_KEY_RIGHT:
+      if (motion_) {
+        const int n = motion_->num_frames();
+        set_motion_frame((frame_ + (k == GLFW_KEY_RIGHT ? 1 : n - 1)) % n);
+      }
+      break;
     default:
       break;
   }
@@ -1186,7 +1306,12 @@ void Viewer::draw_ui() {
     if (ImGui::Button("Save handles (.tgf)")) save_handles(path_buffer_);
     ImGui::SameLine();
     if (ImGui::Button("Save weights (.dmat)")) save_weights(path_buffer_);
-    ImGui::TextDisabled("or drop files on the window");
+    if (ImGui::Button("Save scene (.json)")) save_scene(path_buffer_);
+    ImGui::SameLine();
+    if (ImGui::Button("Export OBJ")) export_obj(path_buffer_);
+    ImGui::SameLine();
+    if (ImGui::Button("Export glTF")) export_gltf(path_buffer_);
+    ImGui::TextDisabled("or drop files (shapes, handles, scenes) on the window");
   }
   if (ImGui::CollapsingHeader("Handles", ImGuiTreeNodeFlags_DefaultOpen)) {
     int t = static_cast<int>(tool);
@@ -1209,6 +1334,25 @@ void Viewer::draw_ui() {
       if (ImGui::Selectable(label.c_str(), selected_ == j)) select(j);
     }
     ImGui::EndChild();
+    if (selected_ >= 0 && selected_ < H_.num_weights()) {
+      // Rename (Enter applies) and, in 2D, the depth value of the selected handle.
+      if (name_of_ != selected_) {
+        const std::string n = static_cast<int>(H_.names.size()) > selected_
+                                  ? H_.names[static_cast<std::size_t>(selected_)]
+                                  : "";
+        std::snprintf(name_buffer_, sizeof name_buffer_, "%s", n.c_str());
+        name_of_ = selected_;
+      }
+      ImGui::SetNextItemWidth(-60);
+      if (ImGui::InputText("name", name_buffer_, sizeof name_buffer_,
+                           ImGuiInputTextFlags_EnterReturnsTrue))
+        rename(selected_, name_buffer_);
+      if (dim_ == 2) {
+        double d = H_.depth.size() > selected_ ? H_.depth(selected_) : 0.0;
+        ImGui::SetNextItemWidth(-60);
+        if (ImGui::InputDouble("depth", &d, 0.1, 1.0, "%.3g")) set_depth(selected_, d);
+      }
+    }
     if (ImGui::Button("Delete selected")) delete_selected();
     ImGui::SameLine();
     if (ImGui::Checkbox("auto rotations", &pseudo_edges)) pose_dirty_ = true;
@@ -1258,6 +1402,14 @@ void Viewer::draw_ui() {
     ImGui::SameLine();
     if (ImGui::Checkbox("GPU skinning", &gpu)) pose_dirty_ = true;
     if (ImGui::Button("Reset pose")) reset_pose();
+    if (motion_) {
+      ImGui::Text("motion %s", name(motion_path_).c_str());
+      if (ImGui::Button(playing ? "Pause" : "Play")) playing = !playing, play_clock_ = 0.0;
+      ImGui::SameLine();
+      int f = frame_;
+      ImGui::SetNextItemWidth(-1);
+      if (ImGui::SliderInt("##frame", &f, 0, motion_->num_frames() - 1)) set_motion_frame(f);
+    }
     ImGui::TextWrapped("frame %.2f ms, skinning (%s) %.2f ms", frame_ms_,
                        gpu ? "GPU: pose upload" : "CPU + upload", skin_ms_);
     ImGui::Text("%ld vertices", static_cast<long>(V_.rows()));
@@ -1270,12 +1422,14 @@ void Viewer::draw_ui() {
   }
   if (ImGui::CollapsingHeader("Help")) {
     ImGui::TextWrapped(
-        "Drag a point handle: move. Shift-drag: rotate it. Drag a bone: rotate it about its "
+        "Drag a point handle: move. Shift-drag: rotate it; Ctrl- or Alt-drag: scale it. Drag a "
+        "bone: rotate it about its "
         "parent joint; Shift-drag a root bone: move the skeleton. Drag empty space: orbit (3D) "
         "or pan (2D); right-drag: pan; wheel: zoom. Tools: point (click), bone (drag from a "
         "joint or empty space; clicks continue the chain), cage (clicks; click the first "
         "vertex to close, Enter to leave open). Keys: Del delete, Tab next handle, C compute, "
-        "R reset pose, W wireframe, F fit, 1/2/3 shape/weight/blend colours.");
+        "R reset pose, W wireframe, F fit, 1/2/3 shape/weight/blend colours, Space play/pause "
+        "a motion, Left/Right its previous/next frame.");
   }
   ImGui::End();
 }
@@ -1284,6 +1438,16 @@ void Viewer::frame() {
   static double last = glfwGetTime();
   const double now = glfwGetTime();
   frame_ms_ = 0.9 * frame_ms_ + 0.1 * (now - last) * 1000.0;
+  if (playing && motion_) {
+    // The motion's own clock; a slow frame skips frames rather than slowing the motion.
+    play_clock_ += now - last;
+    const double dt = motion_->frame_time > 0 ? motion_->frame_time : 1.0 / 30;
+    if (play_clock_ >= dt) {
+      const int step = static_cast<int>(play_clock_ / dt);
+      play_clock_ -= step * dt;
+      set_motion_frame((frame_ + step) % motion_->num_frames());
+    }
+  }
   last = now;
   poll_compute();
   if (pose_dirty_) update_pose();

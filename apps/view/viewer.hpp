@@ -35,6 +35,11 @@ enum class ShapeKind {
 
 enum class Tool { select, add_point, add_bone, add_cage };
 
+// What a drag on a handle does: the modifier keys held at the press (GLFW_MOD_* bits).
+// Shift rotates; Ctrl or Alt scales (point handles, about their centre).
+enum class DragMode { move, rotate, scale };
+constexpr int kModShift = 0x1, kModCtrl = 0x2, kModAlt = 0x4;  // GLFW_MOD_SHIFT, _CONTROL, _ALT
+
 // The result of a background computation, handed to the UI thread.
 struct ComputeResult {
   bool ok = false;
@@ -61,6 +66,16 @@ class Viewer {
   bool load_pose(const std::string& path);
   bool save_handles(const std::string& path);
   bool save_weights(const std::string& path);
+  // Scenes (scene.cpp, format in docs/viewer.md): the shape (a path, or embedded), the
+  // handles, the weights, the pose and the view, in one JSON file. embed_shape writes the
+  // shape's mesh into the file instead of its path (not for pictures).
+  bool save_scene(const std::string& path, bool embed_shape = false);
+  bool load_scene(const std::string& path);
+  // Exports through the library: the posed mesh as OBJ (write_obj: the surface drawn, in
+  // the current pose), the rest mesh with its skeleton and weights as glTF
+  // (write_gltf_skin), the bones' pose or the loaded motion as its animation.
+  bool export_obj(const std::string& path);
+  bool export_gltf(const std::string& path);
 
   // Weights in the background.
   void start_compute();
@@ -70,7 +85,8 @@ class Viewer {
   void poll_compute();
 
   // Input, in window pixels (origin top-left), as GLFW reports it.
-  void mouse_button(int button, bool press, bool shift, double x, double y);
+  // mods: GLFW_MOD_* bits (kModShift, kModCtrl, kModAlt).
+  void mouse_button(int button, bool press, int mods, double x, double y);
   void mouse_move(double x, double y);
   void scroll(double dy);
   void key(int key, bool press);
@@ -81,6 +97,18 @@ class Viewer {
   int selected() const { return selected_; }
   void select(int j);
   void reset_pose();
+  // Handle j's name (every handle gets one: "handle k" where none was given) and its 2D
+  // depth value (the layer; kept in the scene and JSON handles, not in TGF).
+  bool rename(int j, const std::string& name);
+  bool set_depth(int j, double depth);
+
+  // A motion (BVH) on the skeleton: frame f's bone rotations and root moves (point handles
+  // keep their pose). Playing advances by the motion's frame time.
+  bool load_motion(const std::string& path);
+  int motion_frames() const { return motion_ ? motion_->num_frames() : 0; }
+  int motion_frame() const { return frame_; }
+  bool set_motion_frame(int f);
+  bool playing = false;
 
   // One frame: the scene and the UI.
   void frame();
@@ -120,13 +148,20 @@ class Viewer {
   void update_pose();
   void set_mesh_for_benchmark(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F,
                               const Eigen::MatrixXd& W, const Handles& H);
-  // A fixed pose (one transform per handle) until the user drags.
-  void set_pose(const Pose& T) { file_pose_ = T, pose_dirty_ = true; }
+  // A pose (one transform per handle, e.g. a JSON pose file): point handles take their
+  // transforms, bones the forward-kinematics rotations and joint moves that give theirs, so
+  // later drags compose onto it. A bone transform that scales or shears keeps only its
+  // rotation (said in the panel's messages).
+  void set_pose(const Pose& T);
   void fit_view();
 
  private:
   void clear();
   void set_display(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F);
+  // The shape is a domain used as it is (2D: V #V by 2, triangles; 3D: tets) or a triangle
+  // mesh (planar: a 2D domain in its plane; else a surface, computed by the character path).
+  void show_domain(const Domain& d);
+  void show_triangles(const TriMesh& m, const std::string& source);
   void set_weights(const Eigen::MatrixXd& W);
   void update_colours();
   void handles_changed();  // handle edits: the weights no longer match
@@ -134,6 +169,10 @@ class Viewer {
   void draw_ui();
   void draw_handles();
   void fail(const std::string& message);
+  void ensure_names();  // every handle named, so a rename keeps the others' labels
+  // The drawn surface's vertices (ascending indices into V_) and its triangles renumbered
+  // into them: what is exported (a tet mesh's interior vertices are left out).
+  void drawn_surface(Eigen::VectorXi& used, Eigen::MatrixXi& F) const;
   Eigen::Matrix4f view_projection() const;
   Eigen::Vector2d project(const Eigen::Vector3d& x) const;
   void ray(double x, double y, Eigen::Vector3d& origin, Eigen::Vector3d& dir) const;
@@ -168,20 +207,24 @@ class Viewer {
   PointsT<float> Vrest_f_, Vposed_f_;
   double top_k_deviation_ = 0.0;
 
-  // The pose: per point handle a translation and rotation about its centre; per bone a
-  // rotation relative to its parent (forward kinematics) and its root joint's translation.
-  std::vector<Eigen::Vector3d> point_t_;
-  std::vector<Eigen::Quaterniond> point_r_;
+  // The pose: per point handle its transform (drags compose onto it); per bone a rotation
+  // relative to its parent and its parent joint's move in the parent's frame (forward
+  // kinematics, include/bbw/pose.hpp).
+  std::vector<Eigen::Affine3d> point_T_;
   std::vector<Eigen::Quaterniond> bone_dq_;
   std::vector<Eigen::Vector3d> bone_dt_;
-  std::optional<Pose> file_pose_;  // a JSON pose, until the user drags
   Pose T_;
+  // The loaded motion, its path and frame; the time played into the current frame.
+  std::optional<Motion> motion_;
+  std::string motion_path_;
+  int frame_ = 0;
+  double play_clock_ = 0.0;
   bool pose_dirty_ = true;
 
   // Interaction.
   int selected_ = -1;
   int dragging_ = -1;
-  bool drag_rotate_ = false;
+  DragMode drag_mode_ = DragMode::move;
   bool orbiting_ = false, panning_ = false;
   Eigen::Vector2d last_mouse_{0, 0}, press_mouse_{0, 0};
   int chain_joint_ = -1;            // bone tool: the joint the next bone starts from
@@ -204,9 +247,14 @@ class Viewer {
   std::string error_;
   std::vector<std::string> messages_;
   char path_buffer_[1024] = {0};
+  char name_buffer_[128] = {0};  // the selected handle's name field, for handle name_of_
+  int name_of_ = -1;
   double skin_ms_ = 0.0, frame_ms_ = 0.0;
   int width_ = 0, height_ = 0;  // framebuffer
 };
+
+// A JSON file whose "format" is "bbw-view-scene" (it is near the file's start).
+bool is_scene_file(const std::string& path);
 
 // The panel's width in pixels (the scene is drawn to its right).
 constexpr int kPanelWidth = 330;
