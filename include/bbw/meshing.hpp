@@ -60,6 +60,13 @@ struct MeshingOptions {
   // in the report) instead of being an InvalidInput (the character path binds such parts
   // by their nearest bound point).
   bool drop_unbound_components = false;
+  // 3D: handle samples (the points inserted along a bone, a point handle's point) that lie
+  // outside the shape, or that the meshed domain leaves out (a domain coarser than a thin
+  // part of the shape), are left out instead of refused, and counted in
+  // MeshedDomain::missing_samples. A point handle left out moves to the nearest domain
+  // vertex (MeshedDomain::handles, a note). The caller decides what a bone left with no
+  // sample means (boundary_conditions refuses it).
+  bool clip_handles = false;
   ProgressFn progress;  // optional; returning false cancels (throws Cancelled)
 };
 
@@ -79,6 +86,10 @@ struct MeshedDomain {
   Domain domain;
   Handles handles;
   MeshingReport report;
+  // 3D: per weight function (#H.num_weights()): how many of its samples are domain
+  // vertices sampled by no other handle (its own: with 0, boundary_conditions refuses it),
+  // and (with clip_handles; else always 0) how many are not domain vertices.
+  Eigen::VectorXi handle_samples, missing_samples;
 };
 
 // Throws InvalidInput naming the handle when a point handle lies outside the shape or a

@@ -453,6 +453,66 @@ Clipped clip_handles(const Handles& H, const detail::Solid& solid, const Eigen::
   return out;
 }
 
+// The clipped handles as the meshed domain holds them (mesh_surface_3d with clip_handles):
+// the domain may be coarser than the skin (a palm-finger gap thinner than its elements), so
+// a bone inside the skin can still leave the domain. Pieces with no domain vertex of their
+// own are left out, what is missing is reported per input bone, and a bone left with no
+// piece is the error.
+Clipped held_by_domain(const Handles& H, const Clipped& clipped, const MeshedDomain& M,
+                       Adaptations& ad) {
+  const Handles& Hm = M.handles;  // point handles left out of the domain moved onto it
+  const int np = static_cast<int>(Hm.P.size());
+  Clipped out;
+  out.H = Hm;
+  for (int j = 0; j < np; ++j) out.origin.push_back(clipped.origin[static_cast<size_t>(j)]);
+  std::vector<std::string> names;
+  for (int j = 0; j < np; ++j)
+    names.push_back(j < static_cast<int>(Hm.names.size()) ? Hm.names[static_cast<size_t>(j)] : "");
+  const size_t nw = static_cast<size_t>(H.num_weights());
+  std::vector<int> missing(nw, 0), pieces(nw, 0), kept(nw, 0);
+  std::vector<std::array<int, 2>> BE;
+  for (Eigen::Index b = 0; b < Hm.BE.rows(); ++b) {
+    const int j = np + static_cast<int>(b);
+    const size_t o = static_cast<size_t>(clipped.origin[static_cast<size_t>(j)]);
+    missing[o] += M.missing_samples(j);
+    ++pieces[o];
+    if (M.handle_samples(j) == 0) continue;
+    ++kept[o];
+    BE.push_back({Hm.BE(b, 0), Hm.BE(b, 1)});
+    out.origin.push_back(static_cast<int>(o));
+    names.push_back(j < static_cast<int>(Hm.names.size()) ? Hm.names[static_cast<size_t>(j)] : "");
+  }
+  for (size_t o = static_cast<size_t>(np); o < nw; ++o) {
+    const int j = static_cast<int>(o);
+    const Eigen::Index b = j - np;
+    if (pieces[o] > 0 && kept[o] == 0)
+      throw InvalidInput("character_weights: " + H.describe(j) + " from " +
+                         fmt_point(H.C.row(H.BE(b, 0)).transpose()) + " to " +
+                         fmt_point(H.C.row(H.BE(b, 1)).transpose()) +
+                         " has no point in the meshed domain (its inside is thinner than the "
+                         "domain's elements there); ask for more elements");
+    if (missing[o] == 0) continue;
+    ad.add("bone_clipped",
+           H.describe(j) + ": " + std::to_string(missing[o]) +
+               " of the points constraining it lie outside the meshed domain (the domain is "
+               "coarser than the skin there, e.g. a thin gap between palm and finger); it is "
+               "constrained on the " +
+               std::to_string(kept[o]) + " piece" + (kept[o] == 1 ? "" : "s") +
+               " the domain holds" +
+               (kept[o] < pieces[o]
+                    ? " (" + std::to_string(pieces[o] - kept[o]) + " piece" +
+                          (pieces[o] - kept[o] == 1 ? "" : "s") + " with none left out)"
+                    : std::string()));
+  }
+  out.H.BE.resize(static_cast<Eigen::Index>(BE.size()), 2);
+  for (size_t i = 0; i < BE.size(); ++i)
+    out.H.BE.row(static_cast<Eigen::Index>(i)) << BE[i][0], BE[i][1];
+  bool any_name = false;
+  for (const std::string& n : names) any_name |= !n.empty();
+  out.H.names = any_name ? names : std::vector<std::string>();
+  return out;
+}
+
 }  // namespace
 
 int default_elements(int num_weights) {
@@ -621,6 +681,7 @@ CharacterWeights character_weights(const std::vector<SurfacePart>& parts, const 
   }
   MeshingOptions mo = opt.meshing;
   mo.drop_unbound_components = true;
+  mo.clip_handles = true;
   if (mo.target_elements == 0 && mo.max_volume == 0.0)
     mo.target_elements = default_elements(H.num_weights());
 
@@ -649,25 +710,30 @@ CharacterWeights character_weights(const std::vector<SurfacePart>& parts, const 
   // 5. The domain.
   const auto t_domain = Clock::now();
   out.domain = mesh_surface_3d(Vm, Fm, clipped.H, mo);
-  for (const std::string& note : out.domain.report.notes)
+  for (const std::string& note : out.domain.report.notes) {
     if (note.rfind("dropped a component", 0) == 0)
       ad.add("dropped_component", "the domain had a piece no handle reaches: " + note.substr(10) +
                                       "; the vertices there take the weights of the nearest "
                                       "bound point");
+    if (note.find("is not inside the meshed domain: moved") != std::string::npos)
+      ad.add("joint_clipped", note);
+  }
   if (out.domain.report.reason.find("self-intersection") != std::string::npos)
     ad.add("self_intersection",
            "the surface intersects itself (TetGen: " + out.domain.report.reason +
                "); the domain is the solid by winding number");
   out.timings.domain += since(t_domain);
 
-  // 6. Boundary conditions, summed per group.
+  // 6. Boundary conditions, summed per group, on what the domain holds of each handle.
   const auto t_bc = Clock::now();
   const Domain& D = out.domain.domain;
-  const BoundaryConditions bc = boundary_conditions(D.V, D.T, clipped.H);
+  const Clipped held = held_by_domain(H, clipped, out.domain, ad);
+  out.domain.handles = held.H;
+  const BoundaryConditions bc = boundary_conditions(D.V, D.T, held.H);
   out.bc.b = bc.b;
   out.bc.bc = Eigen::MatrixXd::Zero(bc.bc.rows(), G);
   for (Eigen::Index j = 0; j < bc.bc.cols(); ++j) {
-    const int o = clipped.origin[static_cast<size_t>(j)];
+    const int o = held.origin[static_cast<size_t>(j)];
     const int g = opt.groups.size() > 0 ? opt.groups(o) : o;
     out.bc.bc.col(g) += bc.bc.col(j);
   }

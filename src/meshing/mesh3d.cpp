@@ -207,8 +207,11 @@ int find_root(std::vector<int>& parent, int x) {
 // hold one; throws InvalidInput naming the handle or the component.
 // With drop_unbound, components holding no sample are removed from D instead (one note
 // each in *notes).
+// With missing (one flag per sample), a sample that is not a domain vertex is flagged
+// instead of refused; flagged samples on entry (left out of the mesh) are skipped.
 void check_domain(Domain& D, const std::vector<Sample>& samples, const std::string& method,
-                  bool drop_unbound, std::vector<std::string>* notes) {
+                  bool drop_unbound, std::vector<std::string>* notes,
+                  std::vector<char>* missing = nullptr) {
   std::unordered_map<Vec3, int, Vec3Hash, Vec3Eq> at;
   at.reserve(static_cast<size_t>(D.V.rows()));
   for (Eigen::Index v = 0; v < D.V.rows(); ++v)
@@ -221,8 +224,14 @@ void check_domain(Domain& D, const std::vector<Sample>& samples, const std::stri
       if (a != b) parent[static_cast<size_t>(std::max(a, b))] = std::min(a, b);
     }
   std::vector<char> touched(static_cast<size_t>(D.V.rows()), 0);
-  for (const Sample& s : samples) {
+  for (size_t i = 0; i < samples.size(); ++i) {
+    const Sample& s = samples[i];
+    if (missing && (*missing)[i]) continue;
     const auto it = at.find(s.p);
+    if (it == at.end() && missing) {
+      (*missing)[i] = 1;
+      continue;
+    }
     if (it == at.end())
       throw InvalidInput("mesh_surface_3d: " + s.who + " at " + fmt_point(s.p) +
                          " is not inside the meshed domain (" + method +
@@ -383,8 +392,8 @@ MeshedDomain mesh_surface_3d(const Eigen::MatrixXd& V_in, const Eigen::MatrixXi&
     Eigen::MatrixXd Q(static_cast<Eigen::Index>(fine.size()), 3);
     for (size_t i = 0; i < fine.size(); ++i)
       Q.row(static_cast<Eigen::Index>(i)) = fine[i].p.transpose();
-    const Eigen::VectorXd w = shape_wn.evaluate(Q);
-    for (size_t i = 0; i < fine.size(); ++i) {
+    const Eigen::VectorXd w = opt.clip_handles ? Eigen::VectorXd() : shape_wn.evaluate(Q);
+    for (size_t i = 0; i < fine.size() && !opt.clip_handles; ++i) {
       if (w(static_cast<Eigen::Index>(i)) > 0.5) continue;
       const bool is_point = fine[i].weight >= 0 && fine[i].weight < H.P.size();
       throw InvalidInput("mesh_surface_3d: " + fine[i].who +
@@ -393,14 +402,25 @@ MeshedDomain mesh_surface_3d(const Eigen::MatrixXd& V_in, const Eigen::MatrixXi&
                          " (winding number " + fmt(w(static_cast<Eigen::Index>(i))) + " <= 0.5)");
     }
   }
+  // With clip_handles, samples outside the shape are left out of the mesh (missing).
+  std::vector<char> missing(samples.size(), 0);
+  if (opt.clip_handles) {
+    Eigen::MatrixXd Q(static_cast<Eigen::Index>(samples.size()), 3);
+    for (size_t i = 0; i < samples.size(); ++i)
+      Q.row(static_cast<Eigen::Index>(i)) = samples[i].p.transpose();
+    const Eigen::VectorXd w = shape_wn.evaluate(Q);
+    for (size_t i = 0; i < samples.size(); ++i)
+      missing[i] = !(w(static_cast<Eigen::Index>(i)) > 0.5);
+  }
   // Deduplicate samples (shared joints, a sample on a surface vertex).
   std::unordered_map<Vec3, int, Vec3Hash, Vec3Eq> index;
   Eigen::MatrixXd points(V_in.rows() + static_cast<Eigen::Index>(samples.size()) + 8, 3);
   points.topRows(V_in.rows()) = V_in;
   int np = static_cast<int>(V_in.rows());
   for (int v = 0; v < np; ++v) index.emplace(V_in.row(v).transpose(), v);
-  std::vector<int> sample_point(samples.size());
+  std::vector<int> sample_point(samples.size(), -1);
   for (size_t i = 0; i < samples.size(); ++i) {
+    if (missing[i]) continue;
     const auto [it, fresh] = index.emplace(samples[i].p, np);
     if (fresh) points.row(np++) = samples[i].p.transpose();
     sample_point[i] = it->second;
@@ -557,8 +577,36 @@ MeshedDomain mesh_surface_3d(const Eigen::MatrixXd& V_in, const Eigen::MatrixXi&
         "vertices are domain vertices where a kept tet uses them)");
   }
   progress(opt, 0.9, "meshing");
-  check_domain(out.domain, samples, rep.method, opt.drop_unbound_components, &rep.notes);
+  check_domain(out.domain, samples, rep.method, opt.drop_unbound_components, &rep.notes,
+               opt.clip_handles ? &missing : nullptr);
   out.handles = H;
+  out.handle_samples = Eigen::VectorXi::Zero(H.num_weights());
+  out.missing_samples = Eigen::VectorXi::Zero(H.num_weights());
+  {
+    // A sample is a handle's own when no other weight function samples the same point.
+    std::unordered_map<Vec3, int, Vec3Hash, Vec3Eq> claimed_by;  // -2: several
+    for (const Sample& sm : samples) {
+      const auto [it, fresh] = claimed_by.emplace(sm.p, sm.weight);
+      if (!fresh && it->second != sm.weight) it->second = -2;
+    }
+    for (size_t i = 0; i < samples.size(); ++i) {
+      const int j = samples[i].weight;
+      if (j < 0 || j >= H.num_weights()) continue;
+      out.missing_samples(j) += missing[i];
+      out.handle_samples(j) += !missing[i] && claimed_by[samples[i].p] == j;
+    }
+  }
+  // A point handle left out: at the nearest domain vertex instead.
+  for (size_t i = 0; i < samples.size(); ++i) {
+    const int j = samples[i].weight;
+    if (!missing[i] || j < 0 || j >= H.P.size() || H.CE.rows() > 0 || H.CF.rows() > 0) continue;
+    Eigen::Index v = 0;
+    (out.domain.V.rowwise() - samples[i].p.transpose()).rowwise().squaredNorm().minCoeff(&v);
+    out.handles.C.row(H.P(j)) = out.domain.V.row(v);
+    rep.notes.push_back(samples[i].who + " at " + fmt_point(samples[i].p) +
+                        " is not inside the meshed domain: moved to its nearest vertex " +
+                        fmt_point(out.domain.V.row(v).transpose()));
+  }
   rep.vertices = out.domain.V.rows();
   rep.elements = out.domain.T.rows();
   rep.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();

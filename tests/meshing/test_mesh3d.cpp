@@ -158,6 +158,29 @@ TEST(Mesh3dErrors, HandleOutsideBoneLeavingAndLooseComponent) {
   EXPECT_NEAR(tet_volume(m.domain.V, m.domain.T), 2.0, 1e-12);
 }
 
+TEST(Mesh3dErrors, ClipHandlesLeavesOutsideSamplesOutAndCountsThem) {
+  Eigen::MatrixXd V;
+  Eigen::MatrixXi F;
+  box_surface({0, 0, 0}, {1, 1, 1}, V, F);
+  // Bone 1 leaves the box at x = 1; bone 0 is wholly inside.
+  const bbw::Handles H = make_handles({}, {{0.5, 0.5, 0.5}, {0.9, 0.5, 0.5}, {1.4, 0.5, 0.5}});
+  for (const bool robust : {false, true}) {
+    bbw::MeshingOptions opt;
+    opt.clip_handles = true;
+    opt.force_robust = robust;
+    opt.target_elements = 2000;
+    const bbw::MeshedDomain m = bbw::mesh_surface_3d(V, F, H, opt);
+    ASSERT_EQ(m.missing_samples.size(), 2);
+    EXPECT_EQ(m.missing_samples(0), 0) << robust;
+    EXPECT_GT(m.missing_samples(1), 0) << robust;
+    EXPECT_GT(m.handle_samples(1), 0) << robust;
+    // The outside piece constrains nothing; the inside one is covered.
+    const bbw::BoundaryConditions bc = bbw::boundary_conditions(m.domain.V, m.domain.T, m.handles);
+    for (Eigen::Index i = 0; i < bc.b.size(); ++i)
+      EXPECT_LE(m.domain.V(bc.b(i), 0), 1.0 + 1e-12);
+  }
+}
+
 TEST(Mesh3dRobust, OpenBoxTakesTheWindingNumberPathAndSaysWhy) {
   Eigen::MatrixXd V;
   Eigen::MatrixXi F;

@@ -1,0 +1,56 @@
+// The procedural character coarser than its default, as artists ship coarse meshes, on a
+// coarse domain: the gap between palm and fingers gets thinner than the domain's elements,
+// so a finger bone inside the skin leaves and re-enters the meshed domain. It must be
+// constrained on what the domain holds of it, reported, never an error (before: "bone ...
+// is not inside the meshed domain", or at spacing 0.014 and the default domain "bone ...
+// leaves the shape"). Release only (Heavy): a solve of seconds.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <string>
+
+#include "bbw/character.hpp"
+#include "bbw/examples.hpp"
+#include "bbw/gltf_rig.hpp"
+
+namespace fs = std::filesystem;
+
+namespace {
+
+TEST(HeavyCharacterCoarse, FingerBonesThroughAThinGapAreClippedNotRefused) {
+  {
+    const double spacing = 0.02;
+    const fs::path dir =
+        fs::temp_directory_path() / ("bbw-char-coarse-" + std::to_string(::getpid()));
+    fs::create_directories(dir);
+    const std::string glb = (dir / "c.glb").string();
+    bbw::write_character_gltf(glb, bbw::make_character(spacing));
+    bbw::GltfRigOptions ro;
+    ro.exclude_joints = {"root"};
+    const bbw::GltfRig rig = bbw::read_gltf_rig(glb, ro);
+    fs::remove_all(dir);
+    bbw::CharacterOptions co;
+    co.groups = rig.groups;
+    co.meshing.target_elements = 12000;  // coarse: the domain misses the thin gaps
+    bbw::CharacterWeights cw;
+    ASSERT_NO_THROW(cw = bbw::character_weights(rig.surface_parts(), rig.handles, co))
+        << "spacing " << spacing;
+    ASSERT_TRUE(cw.result.ok()) << cw.result.brief_report();
+    for (const Eigen::MatrixXd& W : cw.W) {
+      EXPECT_GE(W.minCoeff(), 0.0);
+      EXPECT_LE(W.maxCoeff(), 1.0);
+      EXPECT_LT((W.rowwise().sum().array() - 1.0).abs().maxCoeff(), 1e-9);
+    }
+    // Every weight function is constrained somewhere: 1 at some domain vertex.
+    for (Eigen::Index g = 0; g < cw.bc.bc.cols(); ++g)
+      EXPECT_GT(cw.bc.bc.col(g).maxCoeff(), 0.999) << "group " << g << " spacing " << spacing;
+    // A bone inside the skin but leaving the coarser domain is reported as such.
+    bool domain_clipped = false;
+    for (const bbw::Adaptation& a : cw.adaptations)
+      domain_clipped |= a.kind == "bone_clipped" &&
+                        a.message.find("outside the meshed domain") != std::string::npos;
+    EXPECT_TRUE(domain_clipped);
+  }
+}
+
+}  // namespace
