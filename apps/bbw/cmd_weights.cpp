@@ -7,6 +7,7 @@
 
 #include "bbw/character.hpp"
 #include "bbw/error.hpp"
+#include "bbw/report.hpp"
 #include "bbw/rig.hpp"
 #include "cli_common.hpp"
 #include "commands.hpp"
@@ -15,59 +16,17 @@
 
 namespace bbw::cli {
 
+// The library's report (include/bbw/report.hpp), as JSON the commands extend.
 nlohmann::json report_json(const Eigen::MatrixXd& V, const Eigen::MatrixXi& T, const Handles& H,
                            const BoundaryConditions& bc, const BbwOptions& opt,
                            const BbwResult& res) {
-  using nlohmann::json;
-  json j;
-  j["dim"] = V.cols();
-  j["vertices"] = V.rows();
-  j["elements"] = T.rows();
-  j["handles"] = H.num_weights();
-  j["point_handles"] = H.P.size();
-  j["bones"] = H.BE.rows();
-  j["constrained_vertices"] = bc.b.size();
-  j["normalize"] = to_string(opt.normalize);
-  j["accuracy"] = opt.accuracy;
-  j["tol"] = opt.tol;
-  j["threads"] = res.threads;
-  j["admm_iterations"] = res.admm_iterations;
-  j["admm_rho_scale"] = res.admm_rho_scale;
-  j["admm_tol"] = res.admm_tol;
-  j["status"] = to_string(res.status);
-  j["max_kkt"] = res.kkt;
-  // Certified: max |W - W*| <= error_bound (null where none could be certified).
-  auto finite_or_null = [](double v) { return std::isfinite(v) ? json(v) : json(nullptr); };
-  j["error_bound"] = finite_or_null(res.error_bound);
-  j["lambda_min_bound"] = res.lambda_min_bound;
-  j["partition_error"] = res.partition_error;
-  j["memory_estimate_bytes"] = res.memory_estimate;
-  j["min_weight"] = res.W.size() ? res.W.minCoeff() : 0.0;
-  j["max_weight"] = res.W.size() ? res.W.maxCoeff() : 0.0;
-  j["timings"] = {{"assemble_s", res.timings.assemble},
-                  {"analyse_s", res.timings.analyse},
-                  {"solve_s", res.timings.solve},
-                  {"warm_start_s", res.timings.warm_start},
-                  {"active_set_s", res.timings.active_set},
-                  {"certify_s", res.timings.certify},
-                  {"total_s", res.timings.total}};
-  json per = json::array();
-  for (size_t q = 0; q < res.handles.size(); ++q) {
-    const HandleReport& h = res.handles[q];
-    json e = {{"status", to_string(h.status)},
-              {"iterations", h.iterations},
-              {"local_iterations", h.local_iterations},
-              {"kkt", h.kkt},
-              {"error_bound", finite_or_null(h.output_error_bound)},
-              {"raw_error_bound", finite_or_null(h.error_bound)},
-              {"at_lower", h.at_lower},
-              {"at_upper", h.at_upper},
-              {"seconds", h.seconds}};
-    if (opt.normalize != Normalize::constraint) e["name"] = weight_name(H, static_cast<int>(q));
-    per.push_back(e);
-  }
-  j[opt.normalize == Normalize::constraint ? "coupled" : "per_handle"] = per;
-  return j;
+  WeightsReportInput in;
+  in.dim = V.cols();
+  in.vertices = V.rows();
+  in.elements = T.rows();
+  in.constrained_vertices = bc.b.size();
+  in.handles = &H;
+  return nlohmann::json::parse(weights_report_json(in, opt, res, -1));
 }
 
 BbwResult solve_with_progress(const Eigen::MatrixXd& V, const Eigen::MatrixXi& T,

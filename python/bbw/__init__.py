@@ -10,15 +10,17 @@ import inspect as _inspect
 from . import _bbw
 from ._bbw import *  # noqa: F401,F403  the bindings
 from ._bbw import (Error, ParseError, InvalidInput, Cancelled, ResourceLimit,  # noqa: F401
-                   Handles, Shape2D, WeightsResult, HandleReport)
+                   Handles, Shape2D, WeightsResult, HandleReport, GltfRig)
 
 __all__ = [n for n in dir(_bbw) if not n.startswith("_")] + [
-    "weights", "mesh_shape_2d", "mesh_surface_3d", "character_weights"]
+    "weights", "mesh_shape_2d", "mesh_surface_3d", "character_weights", "rig"]
 
 # The solver's and the mesher's keywords, with the defaults of default-constructed
 # bbw::BbwOptions and bbw::MeshingOptions (read now, from the compiled library).
 SOLVER_DEFAULTS = _bbw.default_solver_options()
 MESHING_DEFAULTS = _bbw.default_meshing_options()
+# write_gltf_rig's and rig()'s writing keywords (bbw::GltfRigWriteOptions).
+RIG_DEFAULTS = _bbw.default_rig_options()
 
 
 def _with_defaults(fn, positional, extra, defaults):
@@ -116,3 +118,37 @@ def character_weights(parts, handles, *, groups=None, strict=False, progress=Non
 _with_defaults(character_weights, ["parts", "handles"],
                [("groups", None), ("strict", False), ("progress", None)],
                {**MESHING_DEFAULTS, **SOLVER_DEFAULTS})
+
+
+def rig(input, output, *, exclude_joints=(), strict=False, progress=None, **options):
+    """`bbw rig`: a rigged glTF in, the same asset with BBW skin weights out.
+
+    Reads ``input`` (.glb / .gltf with a skin; read_gltf_rig), binds every skinned part on
+    one domain (character_weights, each joint one weight function: include/bbw/gltf_rig.hpp)
+    and, when the solve is certified, writes ``output`` (.glb / .gltf) with only
+    JOINTS_n / WEIGHTS_n replaced (write_gltf_rig). Keywords: ``RIG_DEFAULTS`` (influences
+    4 or 8, weight_bits 8 or 16), the meshing settings (``MESHING_DEFAULTS``) and the
+    solver's (``SOLVER_DEFAULTS``). exclude_joints: names or glob patterns of joints that
+    must not deform. strict: every adaptation, and a joint that cannot be bound, raises
+    InvalidInput instead. The GIL is released throughout; ``progress(fraction, stage)``
+    returning False raises Cancelled (nothing written).
+
+    Returns a dict: output (None when the solve did not certify: nothing written), rig
+    (the GltfRig read), W (per part, (#V_part, #G)), adaptations, joint_mapping_notes,
+    status, ok, kkt, error_bound, brief, report (the weights report, per-handle bounds
+    included), meshing, written (write_gltf_rig's report), timings.
+    Raises ParseError / InvalidInput with the library's messages (naming the file).
+    """
+    if not _bbw.has_character:
+        raise Error("this build of bbw has no character path (src/character is missing)")
+    writing, meshing, solver = _split(options, RIG_DEFAULTS, MESHING_DEFAULTS, SOLVER_DEFAULTS)
+    writing = {**RIG_DEFAULTS, **writing}
+    if isinstance(exclude_joints, str):
+        exclude_joints = [exclude_joints]
+    return _bbw._rig(str(input), str(output), list(exclude_joints), int(writing["influences"]),
+                     int(writing["weight_bits"]), bool(strict), progress, meshing, solver)
+
+
+_with_defaults(rig, ["input", "output"],
+               [("exclude_joints", ()), ("strict", False), ("progress", None)],
+               {**RIG_DEFAULTS, **MESHING_DEFAULTS, **SOLVER_DEFAULTS})

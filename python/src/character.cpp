@@ -88,7 +88,17 @@ void bind_character(py::module_& m) {
         d["status"] = std::string(to_string(cw.result.status));
         d["ok"] = cw.result.ok();
         d["kkt"] = cw.result.kkt;
+        d["error_bound"] = finite_or_none(cw.result.error_bound);
         d["brief"] = cw.result.brief_report();
+        WeightsReportInput in;
+        in.dim = 3;
+        in.vertices = cw.domain.domain.V.rows();
+        in.elements = cw.domain.domain.T.rows();
+        in.constrained_vertices = cw.bc.b.size();
+        in.handles = &cw.domain.handles;
+        BbwOptions so = o.solve;
+        so.progress = nullptr;
+        d["report"] = weights_report(in, so, cw.result);
         py::dict dom;
         dom["V"] = std::move(cw.domain.domain.V);
         dom["T"] = std::move(cw.domain.domain.T);

@@ -16,6 +16,7 @@
 
 #include "bbw/error.hpp"
 #include "bbw/pose.hpp"
+#include "bbw/report.hpp"
 #include "bbw/weights.hpp"
 
 namespace bbw::py_bind {
@@ -81,12 +82,20 @@ class Progress {
 Pose pose_from_array(const py::array_t<double, py::array::c_style | py::array::forcecast>& a);
 py::array_t<double> pose_to_array(const Pose& pose);
 
+// A solve's report (include/bbw/report.hpp) as the dict json.loads makes of it: the same
+// keys and values as the CLI's --report.
+py::object weights_report(const WeightsReportInput& in, const BbwOptions& opt,
+                          const BbwResult& res);
+// A bound as Python: None where it is infinite (none certified), as in the report.
+py::object finite_or_none(double v);
+
 void bind_errors(py::module_& m);
 void bind_io(py::module_& m);
 void bind_weights(py::module_& m);
 void bind_meshing(py::module_& m);
 void bind_skinning(py::module_& m);
 void bind_character(py::module_& m);
+void bind_rig(py::module_& m);
 void bind_render(py::module_& m);
 
 }  // namespace bbw::py_bind

@@ -17,5 +17,6 @@ PYBIND11_MODULE(_bbw, m) {
   bbw::py_bind::bind_meshing(m);
   bbw::py_bind::bind_skinning(m);
   bbw::py_bind::bind_character(m);
+  bbw::py_bind::bind_rig(m);
   bbw::py_bind::bind_render(m);
 }

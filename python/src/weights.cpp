@@ -1,85 +1,43 @@
 // weights(): the BBW solve with the CLI's settings, status, certificate and report.
 #include "bbw/weights.hpp"
 
+#include <cmath>
+#include <optional>
+
+#include "bbw/report.hpp"
 #include "common.hpp"
 
 namespace bbw::py_bind {
 
+py::object weights_report(const WeightsReportInput& in, const BbwOptions& opt,
+                          const BbwResult& res) {
+  return py::module_::import("json").attr("loads")(weights_report_json(in, opt, res, -1));
+}
+
+py::object finite_or_none(double v) {
+  return std::isfinite(v) ? py::object(py::float_(v)) : py::object(py::none());
+}
+
 namespace {
 
-// A solve and what its report needs (the CLI's report.json: apps/bbw/cmd_weights.cpp).
+// A solve and what its report needs (the library's weights_report_json, as the CLI).
 struct WeightsResult {
   BbwResult r;
   BbwOptions options;  // as solved (progress dropped)
   long dim = 0, vertices = 0, elements = 0, constrained = 0;
-  long point_handles = -1, bones = -1;  // -1: not known (no handles given)
-  std::vector<std::string> names;
+  std::optional<Handles> handles;  // names the weights in the report, when given
 };
 
-std::string weight_name(const std::vector<std::string>& names, size_t j) {
-  if (j < names.size() && !names[j].empty()) return names[j];
-  return "handle " + std::to_string(j);
-}
-
-py::dict report_dict(const WeightsResult& w) {
-  const BbwResult& res = w.r;
-  py::dict j;
-  j["dim"] = w.dim;
-  j["vertices"] = w.vertices;
-  j["elements"] = w.elements;
-  j["handles"] = res.W.cols();
-  if (w.point_handles >= 0) {
-    j["point_handles"] = w.point_handles;
-    j["bones"] = w.bones;
-  }
-  j["constrained_vertices"] = w.constrained;
-  j["normalize"] = to_string(w.options.normalize);
-  j["accuracy"] = w.options.accuracy;
-  j["tol"] = w.options.tol;
-  j["threads"] = res.threads;
-  j["admm_iterations"] = res.admm_iterations;
-  j["admm_rho_scale"] = res.admm_rho_scale;
-  j["admm_tol"] = res.admm_tol;
-  j["status"] = to_string(res.status);
-  j["max_kkt"] = res.kkt;
-  // As the CLI's report: the certified bound (None where none could be certified).
-  auto finite_or_none = [](double v) -> py::object {
-    return std::isfinite(v) ? py::object(py::float_(v)) : py::object(py::none());
-  };
-  j["error_bound"] = finite_or_none(res.error_bound);
-  j["lambda_min_bound"] = res.lambda_min_bound;
-  j["partition_error"] = res.partition_error;
-  j["memory_estimate_bytes"] = res.memory_estimate;
-  j["min_weight"] = res.W.size() ? res.W.minCoeff() : 0.0;
-  j["max_weight"] = res.W.size() ? res.W.maxCoeff() : 0.0;
-  py::dict t;
-  t["assemble_s"] = res.timings.assemble;
-  t["analyse_s"] = res.timings.analyse;
-  t["solve_s"] = res.timings.solve;
-  t["warm_start_s"] = res.timings.warm_start;
-  t["active_set_s"] = res.timings.active_set;
-  t["certify_s"] = res.timings.certify;
-  t["total_s"] = res.timings.total;
-  j["timings"] = t;
-  py::list per;
-  const bool coupled = w.options.normalize == Normalize::constraint;
-  for (size_t q = 0; q < res.handles.size(); ++q) {
-    const HandleReport& h = res.handles[q];
-    py::dict e;
-    e["status"] = to_string(h.status);
-    e["iterations"] = h.iterations;
-    e["local_iterations"] = h.local_iterations;
-    e["kkt"] = h.kkt;
-    e["error_bound"] = finite_or_none(h.output_error_bound);
-    e["raw_error_bound"] = finite_or_none(h.error_bound);
-    e["at_lower"] = h.at_lower;
-    e["at_upper"] = h.at_upper;
-    e["seconds"] = h.seconds;
-    if (!coupled) e["name"] = weight_name(w.names, q);
-    per.append(e);
-  }
-  j[coupled ? "coupled" : "per_handle"] = per;
-  return j;
+// The report `bbw weights --report` writes, parsed by Python's json (identical keys and
+// values: one function builds both).
+py::object report_dict(const WeightsResult& w) {
+  WeightsReportInput in;
+  in.dim = w.dim;
+  in.vertices = w.vertices;
+  in.elements = w.elements;
+  in.constrained_vertices = w.constrained;
+  in.handles = w.handles ? &*w.handles : nullptr;
+  return weights_report(in, w.options, w.r);
 }
 
 BbwOptions::AdmmLayout parse_layout(const std::string& s) {
@@ -160,6 +118,12 @@ void bind_weights(py::module_& m) {
       .def_readonly("iterations", &HandleReport::iterations)
       .def_readonly("local_iterations", &HandleReport::local_iterations)
       .def_readonly("kkt", &HandleReport::kkt)
+      .def_property_readonly(
+          "error_bound", [](const HandleReport& h) { return finite_or_none(h.output_error_bound); },
+          "Certified max |w - w*| of the returned column of W (None: none certified).")
+      .def_property_readonly(
+          "raw_error_bound", [](const HandleReport& h) { return finite_or_none(h.error_bound); },
+          "The same for the raw QP solution, before normalisation.")
       .def_readonly("at_lower", &HandleReport::at_lower)
       .def_readonly("at_upper", &HandleReport::at_upper)
       .def_readonly("seconds", &HandleReport::seconds);
@@ -169,7 +133,9 @@ void bind_weights(py::module_& m) {
   status     'converged' | 'max_iterations' | 'numerical_failure' | 'cancelled' | 'time_limit'
   ok         status == 'converged': every handle's certified error bound <= accuracy (and
              kkt <= tol when tol > 0; docs/certificate.md)
-  kkt        max KKT relative residual over handles (the certificate)
+  kkt        max KKT relative residual over handles
+  error_bound  certified max |W - W*| over all weights (None where none could be certified)
+  lambda_min_bound  the certified lower bound on lambda_min(Q_ff) the bounds use
   partition_error  max |sum_j W(i,j) - 1|
   handles    per-handle HandleReport (one for normalize='constraint')
   report()   the dict `bbw weights --report` writes
@@ -180,6 +146,10 @@ void bind_weights(py::module_& m) {
       .def_property_readonly("status", [](const WeightsResult& w) { return to_string(w.r.status); })
       .def_property_readonly("ok", [](const WeightsResult& w) { return w.r.ok(); })
       .def_property_readonly("kkt", [](const WeightsResult& w) { return w.r.kkt; })
+      .def_property_readonly("error_bound",
+                             [](const WeightsResult& w) { return finite_or_none(w.r.error_bound); })
+      .def_property_readonly("lambda_min_bound",
+                             [](const WeightsResult& w) { return w.r.lambda_min_bound; })
       .def_property_readonly("partition_error",
                              [](const WeightsResult& w) { return w.r.partition_error; })
       .def_property_readonly("handles", [](const WeightsResult& w) { return w.r.handles; })
@@ -208,12 +178,7 @@ void bind_weights(py::module_& m) {
         out.vertices = V.rows();
         out.elements = T.rows();
         out.constrained = b.size();
-        if (!handles.is_none()) {
-          const Handles& H = handles.cast<const Handles&>();
-          out.point_handles = H.P.size();
-          out.bones = H.BE.rows();
-          out.names = H.names;
-        }
+        if (!handles.is_none()) out.handles = handles.cast<Handles>();
         Progress pr(progress);
         opt.progress = pr.fn();
         {

@@ -80,15 +80,18 @@ def test_circle_equals_cli(tmp_path, data, cli):
     W_cli = bbw.read_dmat(str(tmp_path / "w.dmat"))
     assert np.array_equal(r.W, W_cli)
     ours, theirs = r.report(), json.loads((tmp_path / "r.json").read_text())
-    assert set(ours) == set(theirs)
-    for k in ["dim", "vertices", "elements", "handles", "point_handles", "bones",
-              "constrained_vertices", "normalize", "tol", "status", "max_kkt", "partition_error",
-              "admm_iterations", "admm_rho_scale", "admm_tol", "min_weight", "max_weight",
-              "accuracy", "error_bound", "lambda_min_bound"]:
-        assert ours[k] == theirs[k], k
-    for a, c in zip(ours["per_handle"], theirs["per_handle"]):
-        for k in ["status", "iterations", "local_iterations", "kkt", "at_lower", "at_upper", "name"]:
-            assert a[k] == c[k], k
+    # One library function writes both: every key and value equal, but the timings.
+    def untimed(rep):
+        rep = {k: v for k, v in rep.items() if k != "timings"}
+        rep["per_handle"] = [{k: v for k, v in h.items() if k != "seconds"} for h in rep["per_handle"]]
+        return rep
+    assert untimed(ours) == untimed(theirs)
+    assert set(ours["timings"]) == set(theirs["timings"])
+    # The certified bounds are on the result too, per handle and overall.
+    assert r.error_bound == ours["error_bound"] and 0 < r.error_bound < 1
+    assert [h.error_bound for h in r.handles] == [h["error_bound"] for h in ours["per_handle"]]
+    assert [h.raw_error_bound for h in r.handles] == [h["raw_error_bound"] for h in ours["per_handle"]]
+    assert r.lambda_min_bound == ours["lambda_min_bound"] > 0
 
 
 def test_hand_equals_cli_and_poses_like_deform(tmp_path, data, cli):
