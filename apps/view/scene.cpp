@@ -103,7 +103,7 @@ bool is_scene_file(const std::string& path) {
 }
 
 bool Viewer::save_scene(const std::string& path, bool embed_shape) {
-  try {
+  return guarded([&] {
     if (kind_ == ShapeKind::none) throw Error(path + ": nothing to save: open a shape first");
     const fs::path folder = fs::path(path).parent_path();
     json j;
@@ -159,145 +159,142 @@ bool Viewer::save_scene(const std::string& path, bool embed_shape) {
       text += (it == j.begin() ? " " : ",\n ") + json(it.key()).dump() + ": " + it.value().dump();
     write_file_atomic(path, text + "\n}\n");
     messages_.push_back("wrote " + path);
-  } catch (const std::exception& ex) {
-    fail(ex.what());
-    return false;
-  }
-  return true;
+  });
 }
 
 bool Viewer::load_scene(const std::string& path) {
+  // Errors in the scene's own keys name the scene (the library's errors name their files).
+  auto in_scene = [&](auto&& f) {
+    return guarded([&] {
+      try {
+        f();
+      } catch (const Error&) {
+        throw;
+      } catch (const std::exception& e) {
+        throw ParseError(path, 0, e.what());
+      }
+    });
+  };
   json j;
-  try {
-    std::ifstream in(path);
-    if (!in) throw ParseError(path, 0, "cannot open the scene");
-    std::stringstream ss;
-    ss << in.rdbuf();
-    try {
-      j = json::parse(ss.str());
-    } catch (const json::parse_error& e) {
-      throw ParseError(path, 0, std::string("invalid JSON: ") + e.what());
-    }
-    if (!j.is_object() || j.value("format", "") != kFormat)
-      throw ParseError(path, 0, std::string("not a scene (no \"format\": \"") + kFormat + "\")");
-  } catch (const std::exception& ex) {
-    fail(ex.what());
+  if (!in_scene([&] {
+        std::ifstream in(path);
+        if (!in) throw std::runtime_error("cannot open the scene");
+        std::stringstream ss;
+        ss << in.rdbuf();
+        j = json::parse(ss.str());
+        if (!j.is_object() || j.value("format", "") != kFormat)
+          throw std::runtime_error(std::string("not a scene (no \"format\": \"") + kFormat + "\")");
+      }))
     return false;
-  }
   const fs::path folder = fs::path(path).parent_path();
   // The shape first (open() clears the document), then what lives on it.
-  const json& shape = j.contains("shape") ? j["shape"] : json();
+  const json shape = j.value("shape", json());
   if (shape.is_string()) {
     const std::string file = resolved(shape.get<std::string>(), folder);
     if (is_scene_file(file)) return fail(path + ": shape: " + file + " is a scene"), false;
     if (!open(file)) return false;
   } else {
     clear();
-    try {
-      if (!shape.is_object()) throw std::runtime_error("shape: expected a path or {V, T|F}");
-      const Eigen::MatrixXd V = matrix<double>(shape.at("V"), "shape.V");
-      if (shape.contains("T")) {
-        const Domain d{V, matrix<int>(shape.at("T"), "shape.T", V.cols() == 2 ? 3 : 4)};
-        validate_domain(d, path);
-        show_domain(d);
-        plane_z_ = shape.value("plane_z", 0.0);
-      } else {
-        show_triangles(TriMesh{V, matrix<int>(shape.at("F"), "shape.F", 3)}, path);
-      }
-      handles_changed();
-      fit_view();
-    } catch (const std::exception& ex) {
+    if (!in_scene([&] {
+          if (!shape.is_object()) throw std::runtime_error("shape: expected a path or {V, T|F}");
+          const Eigen::MatrixXd V = matrix<double>(shape.at("V"), "shape.V");
+          if (shape.contains("T")) {
+            const Domain d{V, matrix<int>(shape.at("T"), "shape.T", V.cols() == 2 ? 3 : 4)};
+            validate_domain(d, path);
+            show_domain(d);
+            plane_z_ = shape.value("plane_z", 0.0);
+          } else {
+            show_triangles(TriMesh{V, matrix<int>(shape.at("F"), "shape.F", 3)}, path);
+          }
+          handles_changed();
+          fit_view();
+        })) {
+      const std::string e = error_;
       clear();
-      fail(path + ": " + ex.what());
+      error_ = e;
       return false;
     }
   }
-  try {
-    if (j.value("dim", dim_) != dim_)
-      throw std::runtime_error("dim: the scene is " + std::to_string(j.value("dim", 0)) +
-                               "D, its shape " + std::to_string(dim_) + "D");
-    Handles H = handles_of(j.at("handles"), dim_);
-    validate_handles(H, path);
-    H_ = H;
-    handles_changed();
-    handles_path_ = path;  // the panel names the scene as their source
-    if (j.contains("mesh")) {
-      if (kind_ != ShapeKind::picture && kind_ != ShapeKind::outline)
-        throw std::runtime_error("mesh: only a picture or an outline has a meshed domain");
-      set_display(matrix<double>(j["mesh"].at("V"), "mesh.V", 3),
-                  matrix<int>(j["mesh"].at("F"), "mesh.F", 3));
-    }
-    if (j.contains("weights")) {
-      const Eigen::MatrixXd W = matrix<double>(j["weights"], "weights", H_.num_weights());
-      if (W.rows() != V_.rows())
-        throw std::runtime_error("weights: " + std::to_string(W.rows()) + " rows for " +
-                                 std::to_string(V_.rows()) + " vertices");
-      set_weights(W);
-      weights_path_ = path;
-    }
-    if (j.contains("pose")) {
-      const json& pose = j["pose"];
-      if (pose.contains("motion")) {
-        if (!load_motion(resolved(pose["motion"].get<std::string>(), folder))) return false;
-        if (!set_motion_frame(pose.value("frame", 0))) return false;
-      }
-      const json& points = pose.at("points");
-      const json& bones = pose.at("bones");
-      if (points.size() != point_T_.size() || bones.size() != bone_dq_.size())
-        throw std::runtime_error("pose: " + std::to_string(points.size()) + " points and " +
-                                 std::to_string(bones.size()) + " bones for " +
-                                 std::to_string(point_T_.size()) + " and " +
-                                 std::to_string(bone_dq_.size()));
-      for (std::size_t k = 0; k < points.size(); ++k) {
-        Eigen::Affine3d A = Eigen::Affine3d::Identity();
-        A.matrix().topRows(3) =
-            matrix<double>(points[k], "pose.points[" + std::to_string(k) + "]", 4);
-        point_T_[k] = A;
-      }
-      for (std::size_t i = 0; i < bones.size(); ++i) {
-        const auto q = bones[i].at("rotation").get<std::vector<double>>();
-        const auto t = bones[i].at("translation").get<std::vector<double>>();
-        if (q.size() != 4 || t.size() != 3)
-          throw std::runtime_error("pose.bones[" + std::to_string(i) +
-                                   "]: rotation [x, y, z, w], translation [x, y, z]");
-        bone_dq_[i] = Eigen::Quaterniond(q[3], q[0], q[1], q[2]).normalized();
-        bone_dt_[i] = Eigen::Vector3d(t[0], t[1], t[2]);
-      }
-      pose_dirty_ = true;
-    }
-    if (j.contains("view")) {
-      const json& v = j["view"];
-      const std::string c = v.value("colour", "shape");
-      colour = c == "weight"  ? ColourMode::weight
-               : c == "blend" ? ColourMode::blend
-                              : ColourMode::plain;
-      skinning = v.value("skinning", "lbs") == "dqs" ? Skinning::dqs : Skinning::lbs;
-      gpu = v.value("gpu", true);
-      wireframe = v.value("wireframe", false);
-      pseudo_edges = v.value("auto_rotations", false);
-      select(v.value("selected", -1));
-      if (v.contains("target")) {
-        const auto t = v["target"].get<std::vector<double>>();
-        if (t.size() == 3) target_ = Eigen::Vector3d(t[0], t[1], t[2]);
-      }
-      scale_ = v.value("scale", scale_);
-      distance_ = v.value("distance", distance_);
-      radius_ = v.value("radius", radius_);
-      yaw_ = v.value("yaw", yaw_);
-      pitch_ = v.value("pitch", pitch_);
-    }
-  } catch (const Error& ex) {
-    fail(ex.what());
-    return false;
-  } catch (const std::exception& ex) {
-    fail(path + ": " + ex.what());
-    return false;
-  }
-  return true;
+  const json pose = j.value("pose", json::object());
+  return in_scene([&] {
+           if (j.value("dim", dim_) != dim_)
+             throw std::runtime_error("dim: the scene is " + std::to_string(j.value("dim", 0)) +
+                                      "D, its shape " + std::to_string(dim_) + "D");
+           Handles H = handles_of(j.at("handles"), dim_);
+           validate_handles(H, path);
+           H_ = H;
+           handles_changed();
+           handles_path_ = path;  // the panel names the scene as their source
+           if (j.contains("mesh")) {
+             if (kind_ != ShapeKind::picture && kind_ != ShapeKind::outline)
+               throw std::runtime_error("mesh: only a picture or an outline has a meshed domain");
+             set_display(matrix<double>(j["mesh"].at("V"), "mesh.V", 3),
+                         matrix<int>(j["mesh"].at("F"), "mesh.F", 3));
+           }
+           if (j.contains("weights")) {
+             const Eigen::MatrixXd W = matrix<double>(j["weights"], "weights", H_.num_weights());
+             if (W.rows() != V_.rows())
+               throw std::runtime_error("weights: " + std::to_string(W.rows()) + " rows for " +
+                                        std::to_string(V_.rows()) + " vertices");
+             set_weights(W);
+             weights_path_ = path;
+           }
+         }) &&
+         (!pose.contains("motion") ||
+          (load_motion(resolved(pose["motion"].get<std::string>(), folder)) &&
+           set_motion_frame(pose.value("frame", 0)))) &&
+         in_scene([&] {
+           if (pose.contains("points")) {
+             const json& points = pose.at("points");
+             const json& bones = pose.at("bones");
+             if (points.size() != point_T_.size() || bones.size() != bone_dq_.size())
+               throw std::runtime_error("pose: " + std::to_string(points.size()) + " points and " +
+                                        std::to_string(bones.size()) + " bones for " +
+                                        std::to_string(point_T_.size()) + " and " +
+                                        std::to_string(bone_dq_.size()));
+             for (std::size_t k = 0; k < points.size(); ++k) {
+               Eigen::Affine3d A = Eigen::Affine3d::Identity();
+               A.matrix().topRows(3) =
+                   matrix<double>(points[k], "pose.points[" + std::to_string(k) + "]", 4);
+               point_T_[k] = A;
+             }
+             for (std::size_t i = 0; i < bones.size(); ++i) {
+               const auto q = bones[i].at("rotation").get<std::vector<double>>();
+               const auto t = bones[i].at("translation").get<std::vector<double>>();
+               if (q.size() != 4 || t.size() != 3)
+                 throw std::runtime_error("pose.bones[" + std::to_string(i) +
+                                          "]: rotation [x, y, z, w], translation [x, y, z]");
+               bone_dq_[i] = Eigen::Quaterniond(q[3], q[0], q[1], q[2]).normalized();
+               bone_dt_[i] = Eigen::Vector3d(t[0], t[1], t[2]);
+             }
+             pose_dirty_ = true;
+           }
+           if (j.contains("view")) {
+             const json& v = j["view"];
+             const std::string c = v.value("colour", "shape");
+             colour = c == "weight"  ? ColourMode::weight
+                      : c == "blend" ? ColourMode::blend
+                                     : ColourMode::plain;
+             skinning = v.value("skinning", "lbs") == "dqs" ? Skinning::dqs : Skinning::lbs;
+             gpu = v.value("gpu", true);
+             wireframe = v.value("wireframe", false);
+             pseudo_edges = v.value("auto_rotations", false);
+             select(v.value("selected", -1));
+             if (v.contains("target")) {
+               const auto t = v["target"].get<std::vector<double>>();
+               if (t.size() == 3) target_ = Eigen::Vector3d(t[0], t[1], t[2]);
+             }
+             scale_ = v.value("scale", scale_);
+             distance_ = v.value("distance", distance_);
+             radius_ = v.value("radius", radius_);
+             yaw_ = v.value("yaw", yaw_);
+             pitch_ = v.value("pitch", pitch_);
+           }
+         });
 }
 
 bool Viewer::export_obj(const std::string& path) {
-  try {
+  return guarded([&] {
     if (V_.rows() == 0) throw Error(path + ": nothing to export: compute the weights first");
     Eigen::VectorXi used;
     Eigen::MatrixXi F;
@@ -319,15 +316,11 @@ bool Viewer::export_obj(const std::string& path) {
     }
     write_obj(path, U, F);
     messages_.push_back("wrote " + path + " (" + std::to_string(U.rows()) + " vertices, posed)");
-  } catch (const std::exception& ex) {
-    fail(ex.what());
-    return false;
-  }
-  return true;
+  });
 }
 
 bool Viewer::export_gltf(const std::string& path) {
-  try {
+  return guarded([&] {
     if (W_.rows() == 0) throw Error(path + ": no weights yet: compute or load them");
     Eigen::VectorXi used;
     Eigen::MatrixXi F;
@@ -373,11 +366,7 @@ bool Viewer::export_gltf(const std::string& path) {
                   ": %d vertices, %d joints, %d influences (max weight change %.3g)", r.vertices,
                   r.joints, opt.influences, r.max_deviation);
     messages_.push_back("wrote " + path + buf + animated);
-  } catch (const std::exception& ex) {
-    fail(ex.what());
-    return false;
-  }
-  return true;
+  });
 }
 
 }  // namespace bbw::view

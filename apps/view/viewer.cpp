@@ -276,7 +276,7 @@ bool Viewer::open_any(const std::string& path) {
 }
 
 bool Viewer::load_handles(const std::string& path) {
-  try {
+  const bool ok = guarded([&] {
     if (kind_ == ShapeKind::none) throw Error(path + ": open a shape before its handles");
     Handles H = read_handles(path);
     validate_handles(H, path);
@@ -284,16 +284,13 @@ bool Viewer::load_handles(const std::string& path) {
     if (dim_ == 2 && H.C.cols() == 3 && H.C.rows() > 0 && kind_ != ShapeKind::domain) z = H.C(0, 2);
     H_ = handles_for_dim(H, dim_, z);
     handles_path_ = path;
-  } catch (const std::exception& ex) {
-    fail(ex.what());
-    return false;
-  }
-  handles_changed();
-  return true;
+  });
+  if (ok) handles_changed();
+  return ok;
 }
 
 bool Viewer::load_weights(const std::string& path) {
-  try {
+  return guarded([&] {
     if (kind_ == ShapeKind::picture || kind_ == ShapeKind::outline)
       if (V_.rows() == 0)
         throw Error(path + ": a picture's weights live on its meshed domain; compute them");
@@ -305,58 +302,41 @@ bool Viewer::load_weights(const std::string& path) {
                          " (#vertices of the shape x #handles)");
     set_weights(W);
     weights_path_ = path;
-  } catch (const std::exception& ex) {
-    fail(ex.what());
-    return false;
-  }
-  return true;
+  });
 }
 
 bool Viewer::load_pose(const std::string& path) {
-  try {
-    const std::string e = lower_ext(path);
+  const std::string e = lower_ext(path);
+  if (e == ".bvh") return load_motion(path);
+  return guarded([&] {
     if (e == ".dmat") {
       bone_dq_ = read_bone_rotations(path, H_);
       std::fill(bone_dt_.begin(), bone_dt_.end(), Eigen::Vector3d::Zero());
     } else if (e == ".json") {
       set_pose(read_pose(path, H_));
-    } else if (e == ".bvh") {
-      return load_motion(path);
     } else {
       throw Error(path + ": unknown pose format (expected .json, .dmat or .bvh)");
     }
-  } catch (const std::exception& ex) {
-    fail(ex.what());
-    return false;
-  }
-  pose_dirty_ = true;
-  return true;
+    pose_dirty_ = true;
+  });
 }
 
 bool Viewer::save_handles(const std::string& path) {
-  try {
+  return guarded([&] {
     const std::string e = lower_ext(path);
     if (e != ".tgf") throw Error(path + ": handles are saved as .tgf");
     write_handles_tgf(path, H_, plane_z_);
     messages_.push_back("wrote " + path);
-  } catch (const std::exception& ex) {
-    fail(ex.what());
-    return false;
-  }
-  return true;
+  });
 }
 
 bool Viewer::save_weights(const std::string& path) {
-  try {
+  return guarded([&] {
     if (W_.rows() == 0) throw Error(path + ": no weights yet: compute or load them");
     if (lower_ext(path) != ".dmat") throw Error(path + ": weights are saved as .dmat");
     write_dmat(path, W_);
     messages_.push_back("wrote " + path);
-  } catch (const std::exception& ex) {
-    fail(ex.what());
-    return false;
-  }
-  return true;
+  });
 }
 
 void Viewer::handles_changed() {
@@ -480,17 +460,14 @@ bool Viewer::set_depth(int j, double depth) {
 }
 
 bool Viewer::load_motion(const std::string& path) {
-  try {
-    Motion M = read_bvh(path);
-    if (M.num_frames() == 0) throw ParseError(path, 0, "the motion has no frames");
-    (void)motion_frame_rotations(H_, M, 0);  // its joints drive this rig's bones (by name)
-    motion_ = std::move(M);
-    motion_path_ = path;
-  } catch (const std::exception& ex) {
-    fail(ex.what());
-    return false;
-  }
-  return set_motion_frame(0);
+  return guarded([&] {
+           Motion M = read_bvh(path);
+           if (M.num_frames() == 0) throw ParseError(path, 0, "the motion has no frames");
+           (void)motion_frame_rotations(H_, M, 0);  // its joints drive this rig's bones (by name)
+           motion_ = std::move(M);
+           motion_path_ = path;
+         }) &&
+         set_motion_frame(0);
 }
 
 bool Viewer::set_motion_frame(int f) {
@@ -499,7 +476,7 @@ bool Viewer::set_motion_frame(int f) {
     return fail(motion_path_ + ": no frame " + std::to_string(f) + " (it has " +
                 std::to_string(motion_->num_frames()) + ")"),
            false;
-  try {
+  return guarded([&] {
     // The bones' rotations, and each root's joint move (the pose's displacement of it).
     bone_dq_ = motion_frame_rotations(H_, *motion_, f);
     const Pose T = motion_frame_pose(H_, *motion_, f);
@@ -511,13 +488,9 @@ bool Viewer::set_motion_frame(int f) {
           parents(i) < 0 ? Eigen::Vector3d(T[static_cast<std::size_t>(np + i)] * r - r)
                          : Eigen::Vector3d::Zero();
     }
-  } catch (const std::exception& ex) {
-    fail(ex.what());
-    return false;
-  }
-  frame_ = f;
-  pose_dirty_ = true;
-  return true;
+    frame_ = f;
+    pose_dirty_ = true;
+  });
 }
 
 void Viewer::drawn_surface(Eigen::VectorXi& used, Eigen::MatrixXi& F) const {
@@ -1495,7 +1468,7 @@ void Viewer::frame() {
 }
 
 bool Viewer::screenshot(const std::string& path) {
-  try {
+  return guarded([&] {
     frame();
     Image img;
     img.width = width_;
@@ -1518,11 +1491,7 @@ bool Viewer::screenshot(const std::string& path) {
     j["weights"] = W_.rows() > 0;
     j["error"] = error_;
     write_file_atomic(path + ".json", j.dump(1) + "\n");
-  } catch (const std::exception& ex) {
-    fail(ex.what());
-    return false;
-  }
-  return true;
+  });
 }
 
 }  // namespace bbw::view

@@ -169,6 +169,17 @@ class Viewer {
   void draw_ui();
   void draw_handles();
   void fail(const std::string& message);
+  // Runs f; an exception it throws becomes the error shown (and false).
+  template <class F>
+  bool guarded(F&& f) {
+    try {
+      f();
+      return true;
+    } catch (const std::exception& ex) {
+      fail(ex.what());
+      return false;
+    }
+  }
   void ensure_names();  // every handle named, so a rename keeps the others' labels
   // The drawn surface's vertices (ascending indices into V_) and its triangles renumbered
   // into them: what is exported (a tet mesh's interior vertices are left out).

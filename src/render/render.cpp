@@ -230,6 +230,75 @@ void check_image(const Image& image, const char* what, std::size_t index) {
                        ": pixel buffer does not match its size");
 }
 
+// Twice the signed area of triangle (a, b, c) in the sample plane.
+double signed_area2(const Eigen::Vector3d& a, const Eigen::Vector3d& b, const Eigen::Vector3d& c) {
+  return (b.x() - a.x()) * (c.y() - a.y()) - (b.y() - a.y()) * (c.x() - a.x());
+}
+
+// Face f of the view-space mesh P lit from both sides: its unit normal turned towards the
+// viewer (+z) and the sign that turned it (2D: +z and 1).
+struct FacingNormal {
+  Eigen::Vector3d normal = Eigen::Vector3d::UnitZ();
+  double facing = 1.0;
+};
+FacingNormal facing_normal(const Eigen::MatrixXd& P, const Eigen::MatrixXi& F, Eigen::Index f,
+                           bool is_3d) {
+  FacingNormal out;
+  if (!is_3d) return out;
+  const Eigen::Vector3d pa = P.row(F(f, 0)), pb = P.row(F(f, 1)), pc = P.row(F(f, 2));
+  const Eigen::Vector3d n = (pb - pa).cross(pc - pa);
+  if (n.z() < 0) out.facing = -1.0;
+  out.normal = out.facing * n.normalized();
+  return out;
+}
+
+// The Lambert gain at barycentric (wa, wb, wc) of face f: its corner normals interpolated
+// (turned as the face is; the face normal where they cancel).
+double lambert_gain(const Eigen::MatrixXd& corner_normals, Eigen::Index f, const FacingNormal& fn,
+                    const Eigen::Vector3d& light, double wa, double wb, double wc) {
+  Eigen::Vector3d normal =
+      fn.facing * (wa * corner_normals.block<1, 3>(f, 0) + wb * corner_normals.block<1, 3>(f, 3) +
+                   wc * corner_normals.block<1, 3>(f, 6))
+                      .transpose();
+  const double norm = normal.norm();
+  normal = norm > 0 ? Eigen::Vector3d(normal / norm) : fn.normal;
+  return kAmbient + (1.0 - kAmbient) * std::max(0.0, normal.dot(light));
+}
+
+// Calls shade(k, wa, wb, wc) for every sample (index k = y nx + x of an nx by ny grid, at
+// sample centres) that triangle (a, b, c) covers, with its barycentric coordinates; edges
+// are inclusive (no cracks between neighbours), either winding. With a depth buffer (3D)
+// only samples nearer (larger z) than what is there pass, and their depth is kept.
+template <class Shade>
+void rasterise(const Eigen::Vector3d& a, const Eigen::Vector3d& b, const Eigen::Vector3d& c, int nx,
+               int ny, std::vector<double>* depth, Shade&& shade) {
+  const double area2 = signed_area2(a, b, c);
+  if (!(std::abs(area2) > 1e-12)) return;  // edge-on or degenerate: covers no samples
+  const int x0 = std::max(0, static_cast<int>(std::floor(std::min({a.x(), b.x(), c.x()}))));
+  const int x1 = std::min(nx - 1, static_cast<int>(std::ceil(std::max({a.x(), b.x(), c.x()}))));
+  const int y0 = std::max(0, static_cast<int>(std::floor(std::min({a.y(), b.y(), c.y()}))));
+  const int y1 = std::min(ny - 1, static_cast<int>(std::ceil(std::max({a.y(), b.y(), c.y()}))));
+  for (int y = y0; y <= y1; ++y) {
+    const double py = y + 0.5;
+    for (int x = x0; x <= x1; ++x) {
+      const double px = x + 0.5;
+      // Barycentric coordinates from edge functions.
+      const double wa = ((c.x() - b.x()) * (py - b.y()) - (c.y() - b.y()) * (px - b.x())) / area2;
+      const double wb = ((a.x() - c.x()) * (py - c.y()) - (a.y() - c.y()) * (px - c.x())) / area2;
+      const double wc = 1.0 - wa - wb;
+      constexpr double eps = -1e-9;
+      if (wa < eps || wb < eps || wc < eps) continue;
+      const std::size_t k = static_cast<std::size_t>(y) * nx + x;
+      if (depth) {
+        const double z = wa * a.z() + wb * b.z() + wc * c.z();
+        if (z <= (*depth)[k]) continue;
+        (*depth)[k] = z;
+      }
+      shade(k, wa, wb, wc);
+    }
+  }
+}
+
 }  // namespace
 
 void colormap(double t, std::uint8_t rgb[3]) {
@@ -260,7 +329,7 @@ Image render_scalar(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F, const Ei
   for (Eigen::Index f = 0; f < F.rows(); ++f) {
     const int ia = F(f, 0), ib = F(f, 1), ic = F(f, 2);
     const Eigen::Vector3d a = frame.to_sample(ia), b = frame.to_sample(ib), c = frame.to_sample(ic);
-    const double area2 = (b.x() - a.x()) * (c.y() - a.y()) - (b.y() - a.y()) * (c.x() - a.x());
+    const double area2 = signed_area2(a, b, c);
     if (!(std::abs(area2) > 1e-12)) continue;  // edge-on or degenerate: covers no samples
 
     // s is linear on the triangle, so its screen-space gradient is constant: the distance
@@ -269,59 +338,23 @@ Image render_scalar(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F, const Ei
     const double gx = (dsb * (c.y() - a.y()) - dsc * (b.y() - a.y())) / area2;
     const double gy = (dsc * (b.x() - a.x()) - dsb * (c.x() - a.x())) / area2;
     const double grad = std::hypot(gx, gy);
-
-    Eigen::Vector3d face_normal = Eigen::Vector3d::UnitZ();
-    double facing = 1.0;  // two-sided lighting: flip normals of faces seen from behind
-    if (is_3d) {
-      const Eigen::Vector3d pa = P.row(ia), pb = P.row(ib), pc = P.row(ic);
-      face_normal = (pb - pa).cross(pc - pa);
-      if (face_normal.z() < 0) facing = -1.0;
-      face_normal = facing * face_normal.normalized();
-    }
-
-    const int x0 = std::max(0, static_cast<int>(std::floor(std::min({a.x(), b.x(), c.x()}))));
-    const int x1 = std::min(n - 1, static_cast<int>(std::ceil(std::max({a.x(), b.x(), c.x()}))));
-    const int y0 = std::max(0, static_cast<int>(std::floor(std::min({a.y(), b.y(), c.y()}))));
-    const int y1 = std::min(n - 1, static_cast<int>(std::ceil(std::max({a.y(), b.y(), c.y()}))));
-    for (int y = y0; y <= y1; ++y) {
-      const double py = y + 0.5;
-      for (int x = x0; x <= x1; ++x) {
-        const double px = x + 0.5;
-        // Barycentric coordinates from edge functions; valid for either winding.
-        const double wa = ((c.x() - b.x()) * (py - b.y()) - (c.y() - b.y()) * (px - b.x())) / area2;
-        const double wb = ((a.x() - c.x()) * (py - c.y()) - (a.y() - c.y()) * (px - c.x())) / area2;
-        const double wc = 1.0 - wa - wb;
-        constexpr double eps = -1e-9;  // inclusive edges: no cracks between neighbours
-        if (wa < eps || wb < eps || wc < eps) continue;
-        const std::size_t k = static_cast<std::size_t>(y) * n + x;
-        if (is_3d) {
-          const double z = wa * a.z() + wb * b.z() + wc * c.z();
-          if (z <= depth[k]) continue;
-          depth[k] = z;
-        }
-        const double value = wa * s(ia) + wb * s(ib) + wc * s(ic);
-        Rgb colour = colormap_float(value);
-        float gain = 1.0f;
-        if (is_3d) {
-          Eigen::Vector3d normal = facing * (wa * corner_normals.block<1, 3>(f, 0) +
-                                             wb * corner_normals.block<1, 3>(f, 3) +
-                                             wc * corner_normals.block<1, 3>(f, 6))
-                                                .transpose();
-          const double norm = normal.norm();
-          normal = norm > 0 ? Eigen::Vector3d(normal / norm) : face_normal;
-          const double lambert = std::max(0.0, normal.dot(light));
-          gain = static_cast<float>(kAmbient + (1.0 - kAmbient) * lambert);
-        }
-        if (std::isfinite(value) && grad > 0) {
-          const double level = std::round(value / kLevelStep);
-          // Interior levels only: 0 and 1 fill whole regions of typical weights.
-          if (level >= 1 && level <= std::round(1.0 / kLevelStep) - 1 &&
-              std::abs(value - level * kLevelStep) / grad < line_half_width)
-            gain *= kLineDarken;
-        }
-        for (int q = 0; q < 3; ++q) samples[k * 3 + q] = gain * colour[q];
-      }
-    }
+    const FacingNormal fn = facing_normal(P, F, f, is_3d);
+    rasterise(a, b, c, n, n, is_3d ? &depth : nullptr,
+              [&](std::size_t k, double wa, double wb, double wc) {
+                const double value = wa * s(ia) + wb * s(ib) + wc * s(ic);
+                Rgb colour = colormap_float(value);
+                float gain = 1.0f;
+                if (is_3d)
+                  gain = static_cast<float>(lambert_gain(corner_normals, f, fn, light, wa, wb, wc));
+                if (std::isfinite(value) && grad > 0) {
+                  const double level = std::round(value / kLevelStep);
+                  // Interior levels only: 0 and 1 fill whole regions of typical weights.
+                  if (level >= 1 && level <= std::round(1.0 / kLevelStep) - 1 &&
+                      std::abs(value - level * kLevelStep) / grad < line_half_width)
+                    gain *= kLineDarken;
+                }
+                for (int q = 0; q < 3; ++q) samples[k * 3 + q] = gain * colour[q];
+              });
   }
 
   // Box filter the samples down to pixels.
@@ -602,51 +635,15 @@ Image render_colors(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F, const Ei
   };
   for (Eigen::Index f = 0; f < F.rows(); ++f) {
     const int ia = F(f, 0), ib = F(f, 1), ic = F(f, 2);
-    const Eigen::Vector3d a = sample(ia), b = sample(ib), c = sample(ic);
-    const double area2 = (b.x() - a.x()) * (c.y() - a.y()) - (b.y() - a.y()) * (c.x() - a.x());
-    if (!(std::abs(area2) > 1e-12)) continue;
-    double facing = 1.0;
-    Eigen::Vector3d face_normal = Eigen::Vector3d::UnitZ();
-    if (is_3d) {
-      const Eigen::Vector3d pa = P.row(ia), pb = P.row(ib), pc = P.row(ic);
-      face_normal = (pb - pa).cross(pc - pa);
-      if (face_normal.z() < 0) facing = -1.0;
-      face_normal = facing * face_normal.normalized();
-    }
-    const int x0 = std::max(0, static_cast<int>(std::floor(std::min({a.x(), b.x(), c.x()}))));
-    const int x1 = std::min(nx - 1, static_cast<int>(std::ceil(std::max({a.x(), b.x(), c.x()}))));
-    const int y0 = std::max(0, static_cast<int>(std::floor(std::min({a.y(), b.y(), c.y()}))));
-    const int y1 = std::min(ny - 1, static_cast<int>(std::ceil(std::max({a.y(), b.y(), c.y()}))));
-    for (int y = y0; y <= y1; ++y) {
-      const double py = y + 0.5;
-      for (int x = x0; x <= x1; ++x) {
-        const double px = x + 0.5;
-        const double wa = ((c.x() - b.x()) * (py - b.y()) - (c.y() - b.y()) * (px - b.x())) / area2;
-        const double wb = ((a.x() - c.x()) * (py - c.y()) - (a.y() - c.y()) * (px - c.x())) / area2;
-        const double wc = 1.0 - wa - wb;
-        constexpr double eps = -1e-9;
-        if (wa < eps || wb < eps || wc < eps) continue;
-        const std::size_t k = static_cast<std::size_t>(y) * nx + x;
-        if (is_3d) {
-          const double z = wa * a.z() + wb * b.z() + wc * c.z();
-          if (z <= depth[k]) continue;
-          depth[k] = z;
-        }
-        double gain = 1.0;
-        if (is_3d) {
-          Eigen::Vector3d normal = facing * (wa * corner_normals.block<1, 3>(f, 0) +
-                                             wb * corner_normals.block<1, 3>(f, 3) +
-                                             wc * corner_normals.block<1, 3>(f, 6))
-                                                .transpose();
-          const double norm = normal.norm();
-          normal = norm > 0 ? Eigen::Vector3d(normal / norm) : face_normal;
-          gain = kAmbient + (1.0 - kAmbient) * std::max(0.0, normal.dot(light));
-        }
-        for (int q = 0; q < 3; ++q)
-          samples[k * 3 + q] =
-              static_cast<float>(255.0 * gain * (wa * C(ia, q) + wb * C(ib, q) + wc * C(ic, q)));
-      }
-    }
+    const FacingNormal fn = facing_normal(P, F, f, is_3d);
+    rasterise(
+        sample(ia), sample(ib), sample(ic), nx, ny, is_3d ? &depth : nullptr,
+        [&](std::size_t k, double wa, double wb, double wc) {
+          const double gain = is_3d ? lambert_gain(corner_normals, f, fn, light, wa, wb, wc) : 1.0;
+          for (int q = 0; q < 3; ++q)
+            samples[k * 3 + q] =
+                static_cast<float>(255.0 * gain * (wa * C(ia, q) + wb * C(ib, q) + wc * C(ic, q)));
+        });
   }
   // 2D: the outline (edges of exactly one triangle), about a pixel wide.
   if (!is_3d) {
