@@ -81,7 +81,7 @@ def mesh_part(obj, arm):
     V = co @ M[:3, :3].T + M[:3, 3]
     if nt == 0:
         raise BindError(f"mesh '{obj.name}' has no faces")
-    return (f"mesh '{obj.name}'", V, F.reshape(nt, 3))
+    return (obj.name, V, F.reshape(nt, 3))  # the library's messages say "part 'NAME'"
 
 
 class Summary:

@@ -11,30 +11,20 @@ Skips (exit 0, saying so) when the shared data is absent."""
 import json
 import math
 import os
-import subprocess
 import sys
-import tempfile
 
-import addon_utils
 import bmesh
 import bpy
 import numpy as np
 from mathutils import Matrix, Quaternion, Vector
 
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from blender_util import (check, clear_scene, compare_with_deform, install_addon,  # noqa: E402
+                          mesh_object, select_for_parenting, undo_binding, weights_of)
+
 DATA = os.environ.get("BBW_SHARED_DATA", "")
 ZIP = os.environ["BBW_ADDON_ZIP"]
 CLI = os.environ["BBW_CLI"]
-
-
-def fail(msg):
-    print("FAIL:", msg)
-    sys.exit(1)
-
-
-def check(cond, msg):
-    if not cond:
-        fail(msg)
-    print("ok:", msg)
 
 
 arm_obj, arm_tgf = os.path.join(DATA, "rigs/arm.obj"), os.path.join(DATA, "rigs/arm.tgf")
@@ -43,31 +33,14 @@ if not (os.path.exists(arm_obj) and os.path.exists(arm_tgf)):
     sys.exit(0)
 
 # --- the add-on, installed as a user would (Install from disk) --------------------------
-bpy.ops.preferences.addon_install(filepath=ZIP, overwrite=True)
-bpy.ops.preferences.addon_enable(module="bbw_blender")
-check(addon_utils.check("bbw_blender")[1], "the add-on is enabled")
-import bbw_blender  # noqa: E402
-from bbw_blender import core  # noqa: E402
-
+bbw_blender, core, bbw = install_addon(ZIP)
 check(bbw_blender.bl_info["name"] == "bbw", "the add-on is called bbw")
-check(core.module_origin().startswith("bundled"), "the zip bundles the module: " + core.module_origin())
-bbw = core._bbw
 check(any(getattr(f, "__name__", "") == "menu_parent"
           for f in getattr(bpy.types.VIEW3D_MT_object_parent.draw, "_draw_funcs", [])),
       "Object > Parent lists With Bounded Biharmonic Weights")
 
 # --- the scene ---------------------------------------------------------------------------
-for o in list(bpy.data.objects):
-    bpy.data.objects.remove(o)
-
-
-def mesh_object(name, V, F):
-    me = bpy.data.meshes.new(name)
-    me.from_pydata([tuple(v) for v in V], [], [tuple(int(i) for i in f) for f in F])
-    me.update()
-    ob = bpy.data.objects.new(name, me)
-    bpy.context.scene.collection.objects.link(ob)
-    return ob
+clear_scene()
 
 
 def bmesh_object(name, build, matrix):
@@ -127,31 +100,10 @@ sleeve = bmesh_object("Sleeve", lambda bm: bmesh.ops.create_cone(
     Matrix.Rotation(math.pi / 2, 4, "Y"))
 sleeve.matrix_world = rig.matrix_world @ Matrix.Translation((-0.35, 0.2, -0.03))
 parts = [arm, sleeve]
-
-
-def select_for_parenting():
-    bpy.ops.object.select_all(action="DESELECT")
-    for o in parts:
-        o.select_set(True)
-    rig.select_set(True)
-    bpy.context.view_layer.objects.active = rig
-
-
-def weights_of(ob, names):
-    """Dense (#V, #bones) weights read back from the vertex groups."""
-    W = np.zeros((len(ob.data.vertices), len(names)))
-    col = {ob.vertex_groups[n].index: j for j, n in enumerate(names) if n in ob.vertex_groups}
-    for v in ob.data.vertices:
-        for g in v.groups:
-            if g.group in col:
-                W[v.index, col[g.group]] = g.weight
-    return W
-
-
 deform_names = [f"bone{i}" for i in range(len(H.BE))]
 
 # --- bone heat ("With Automatic Weights") leaves vertices unweighted -------------------------
-select_for_parenting()
+select_for_parenting(parts, rig)
 bpy.ops.object.parent_set(type="ARMATURE_AUTO")
 heat_unweighted = {o.name: int(((weights_of(o, deform_names) > 0).sum(axis=1) == 0).sum())
                    for o in parts}
@@ -160,15 +112,10 @@ print("bone heat: vertices without any weight:", heat_unweighted, "of which on t
       heat_ball, "of", len(ball_V))
 check(heat_ball > 0, f"bone heat leaves {heat_ball} of the floating sphere's {len(ball_V)} "
       "vertices without any weight")
-for o in parts:  # undo it
-    o.modifiers.clear()
-    o.vertex_groups.clear()
-    mw = o.matrix_world.copy()
-    o.parent = None
-    o.matrix_world = mw
+undo_binding(parts)
 
 # --- the add-on binds every vertex -----------------------------------------------------------
-select_for_parenting()
+select_for_parenting(parts, rig)
 s = bpy.context.scene.bbw_settings
 s.resolution, s.influences = 12000, 4
 check(bpy.ops.object.bbw_parent_set.poll(), "the operator is available with meshes and an armature")
@@ -212,47 +159,7 @@ for i, q in enumerate(rots):
     pb = rig.pose.bones[f"bone{i}"]
     pb.rotation_mode = "QUATERNION"
     pb.rotation_quaternion = q
-bpy.context.view_layer.update()
-pose = []
-for n in deform_names:
-    pose.append(np.array(rig.pose.bones[n].matrix @ rig.data.bones[n].matrix_local.inverted()))
-dg = bpy.context.evaluated_depsgraph_get()
-to_rig = rig.matrix_world.inverted()
-rest, faces, posed, offset = [], [], [], 0
-for o in parts:
-    M = np.array(to_rig @ o.matrix_world)
-    co = np.array([v.co for v in o.data.vertices])
-    rest.append(co @ M[:3, :3].T + M[:3, 3])
-    ev = o.evaluated_get(dg).data
-    eco = np.array([v.co for v in ev.vertices])
-    posed.append(eco @ M[:3, :3].T + M[:3, 3])
-    o.data.calc_loop_triangles()
-    faces.append(np.array([tuple(t.vertices) for t in o.data.loop_triangles]) + offset)
-    offset += len(co)
-rest, posed, faces, W = np.vstack(rest), np.vstack(posed), np.vstack(faces), np.vstack(Ws)
-check(np.abs(posed - rest).max() > 0.05 * size, "the pose moves the character")
-with tempfile.TemporaryDirectory() as tmp:
-    bbw.write_obj(f"{tmp}/rest.obj", rest, faces)
-    bbw.write_dmat(f"{tmp}/W.dmat", W, True)
-    # The deforming bones as a TGF (joints shared by connected bones) and the pose as
-    # per-handle matrices.
-    Hd, _ = core.armature_handles(rig)
-    with open(f"{tmp}/rig.tgf", "w") as f:
-        for k, c in enumerate(Hd.C):
-            f.write(f"{k + 1} {c[0]!r} {c[1]!r} {c[2]!r}\n")
-        f.write("#\n")
-        for a, b in Hd.BE:
-            f.write(f"{a + 1} {b + 1}\n")
-        f.write("#\n")
-    with open(f"{tmp}/pose.json", "w") as f:
-        json.dump({"handles": [{"handle": j, "matrix": P[:3, :].tolist()}
-                               for j, P in enumerate(pose)]}, f)
-    r = subprocess.run([CLI, "deform", f"{tmp}/rest.obj", f"{tmp}/W.dmat", f"{tmp}/rig.tgf",
-                        "--pose", f"{tmp}/pose.json", "-o", f"{tmp}/posed.obj"],
-                       capture_output=True, text=True)
-    check(r.returncode == 0, "bbw deform ran: " + r.stdout.strip() + r.stderr.strip())
-    U, _ = bbw.read_triangle_mesh(f"{tmp}/posed.obj")
-err = float(np.abs(U - posed).max())
+err = compare_with_deform(bbw, core, CLI, rig, parts, deform_names, Ws, size)
 print(f"max |Blender - bbw deform| = {err:.3g} ({err / size:.3g} of the size {size:.3g})")
 check(err <= 1e-4 * size, "Blender's evaluated vertices are bbw deform's within 1e-4 of the size")
 print("PASS")
