@@ -51,6 +51,63 @@ def _deform_bones_note(arm):
     return f"{n} deforming bone{'s' if n != 1 else ''}"
 
 
+def finish(context, job, report):
+    """Writes a computed job's result into the scene (main thread) and reports it with
+    report(kind, message) (an operator's self.report); returns the operator's result."""
+    s = context.scene.bbw_settings
+    try:
+        summary = job.apply()
+    except core.BindError as e:
+        report({"ERROR"}, str(e))
+        return {"CANCELLED"}
+    s.last_report = summary.to_json()
+    for line in summary.adaptations:
+        report({"WARNING"}, "bbw: " + line)
+    report({"INFO"}, "bbw: " + summary.brief)
+    return {"FINISHED"}
+
+
+class ModalBinding:
+    """The operator's UI path, apart from the operator so it can be driven without
+    Blender's event loop (blender -b has none; tests/blender/test_addon_character.py feeds
+    it TIMER and ESC events): the job computes in a thread (the library releases the GIL),
+    a window-manager timer polls it, Blender's progress indicator and the status bar show
+    it, Esc cancels (nothing is changed)."""
+
+    def __init__(self, job, report):
+        self.job, self.report, self.timer = job, report, None
+
+    def begin(self, context):
+        self.job.start()
+        wm = context.window_manager
+        wm.progress_begin(0, 100)
+        self.timer = wm.event_timer_add(0.1, window=context.window)
+        context.workspace.status_text_set("bbw: computing weights (Esc cancels)")
+
+    def end(self, context):
+        wm = context.window_manager
+        wm.event_timer_remove(self.timer)
+        self.timer = None
+        wm.progress_end()
+        context.workspace.status_text_set(None)
+
+    def step(self, context, event_type):
+        """One event (its type): the operator's modal()."""
+        job = self.job
+        if event_type == "ESC":
+            job.cancel()
+        elif event_type != "TIMER":
+            return {"PASS_THROUGH"}
+        context.window_manager.progress_update(int(100 * job.fraction))
+        if not job.done():
+            return {"RUNNING_MODAL"}
+        self.end(context)
+        if job.error is not None:
+            self.report({"WARNING"} if job.cancelled else {"ERROR"}, str(job.error))
+            return {"CANCELLED"}
+        return finish(context, job, self.report)
+
+
 class OBJECT_OT_bbw_parent_set(bpy.types.Operator):
     """Parent the selected meshes to the active armature with bounded biharmonic weights"""
 
@@ -58,8 +115,7 @@ class OBJECT_OT_bbw_parent_set(bpy.types.Operator):
     bl_label = "With Bounded Biharmonic Weights"
     bl_options = {"REGISTER", "UNDO"}
 
-    _timer = None
-    _job = None
+    _binding = None
 
     @classmethod
     def poll(cls, context):
@@ -74,68 +130,33 @@ class OBJECT_OT_bbw_parent_set(bpy.types.Operator):
         return core.Job(arm, meshes, resolution=s.resolution, influences=s.influences,
                         accuracy=s.accuracy)
 
-    def _finish(self, context, job):
-        s = context.scene.bbw_settings
-        try:
-            summary = job.apply()
-        except core.BindError as e:
-            self.report({"ERROR"}, str(e))
-            return {"CANCELLED"}
-        s.last_report = summary.to_json()
-        for line in summary.adaptations:
-            self.report({"WARNING"}, "bbw: " + line)
-        self.report({"INFO"}, "bbw: " + summary.brief)
-        return {"FINISHED"}
-
     def execute(self, context):
-        # Scripts and the redo panel: compute here, blocking.
+        # Scripts, the redo panel, and blender -b (which calls execute, not invoke, having no
+        # events): compute here, blocking.
         try:
             job = self._start(context)
             job.run()
         except core.BindError as e:
             self.report({"ERROR"}, str(e))
             return {"CANCELLED"}
-        return self._finish(context, job)
+        return finish(context, job, self.report)
 
     def invoke(self, context, event):
-        # The UI: compute in a thread (the library releases the GIL), poll with a timer,
-        # show progress, Esc cancels. Without a window (blender -b) there is no event loop
-        # to poll from: compute here.
+        # The UI: compute in the background (ModalBinding). Without a window, compute here.
         if context.window is None:
             return self.execute(context)
         try:
-            self._job = self._start(context)
+            job = self._start(context)
         except core.BindError as e:
             self.report({"ERROR"}, str(e))
             return {"CANCELLED"}
-        self._job.start()
-        wm = context.window_manager
-        wm.progress_begin(0, 100)
-        self._timer = wm.event_timer_add(0.1, window=context.window)
-        wm.modal_handler_add(self)
-        context.workspace.status_text_set("bbw: computing weights (Esc cancels)")
+        self._binding = ModalBinding(job, self.report)
+        self._binding.begin(context)
+        context.window_manager.modal_handler_add(self)
         return {"RUNNING_MODAL"}
 
-    def _end(self, context):
-        wm = context.window_manager
-        wm.event_timer_remove(self._timer)
-        wm.progress_end()
-        context.workspace.status_text_set(None)
-
     def modal(self, context, event):
-        job = self._job
-        if event.type == "ESC":
-            job.cancel()
-        if event.type != "TIMER" and event.type != "ESC":
-            return {"PASS_THROUGH"}
-        context.window_manager.progress_update(int(100 * job.fraction))
-        if not job.done():
-            return {"RUNNING_MODAL"}
-        self._end(context)
-        if job.error is not None:
-            self.report({"WARNING"} if job.cancelled else {"ERROR"}, str(job.error))
-            return {"CANCELLED"}
-        return self._finish(context, job)
+        return self._binding.step(context, event.type)
 
 
 class VIEW3D_PT_bbw(bpy.types.Panel):

@@ -19,8 +19,8 @@ import numpy as np
 from mathutils import Matrix, Quaternion, Vector
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from blender_util import (check, clear_scene, compare_with_deform, install_addon,  # noqa: E402
-                          mesh_object, select_for_parenting, undo_binding, unweighted, weights_of)
+from blender_util import (check, clear_scene, compare_with_deform, fail,  # noqa: E402
+                          install_addon, mesh_object, select_for_parenting, undo_binding, unweighted, weights_of)
 
 ZIP, CLI = os.environ["BBW_ADDON_ZIP"], os.environ["BBW_CLI"]
 t_start = time.time()
@@ -92,14 +92,75 @@ check(sum(heat.values()) > 0, f"bone heat leaves {sum(heat.values())} of the cha
       f"{n_total} vertices without any weight")
 undo_binding(parts)
 
-# --- the add-on --------------------------------------------------------------------------------
-t0 = time.time()
+# --- the add-on, through its UI path ----------------------------------------------------------
+# blender -b has no event loop (and calls execute, not invoke, for INVOKE_DEFAULT): the
+# operator's modal path (bbw_blender.ModalBinding: the job in a thread, a real
+# window-manager timer, the progress indicator, the status bar) is driven here with the
+# events the window manager would deliver, TIMER every 50 ms and ESC.
+class Event:  # what modal() reads of a wmEvent
+    def __init__(self, type):
+        self.type = type
+
+
+def drive(binding, events, esc_in_stage=None):
+    """Feeds events (then TIMER until it ends; with esc_in_stage, ESC once the job reports
+    that stage); returns (result, steps while running)."""
+    binding.begin(bpy.context)
+    steps = 0
+    while esc_in_stage and binding.job.stage != esc_in_stage and not binding.job.done():
+        steps += binding.step(bpy.context, "TIMER") == {"RUNNING_MODAL"}
+        time.sleep(0.02)
+    for e in events:
+        r = binding.step(bpy.context, e.type)
+        if r == {"PASS_THROUGH"}:
+            continue
+        steps += r == {"RUNNING_MODAL"}
+    t0 = time.time()
+    while True:
+        r = binding.step(bpy.context, "TIMER")
+        if r != {"RUNNING_MODAL"}:
+            return r, steps
+        steps += 1
+        if time.time() - t0 > 120:
+            fail("the modal binding did not end in 120 s")
+        time.sleep(0.05)
+
+
 select_for_parenting(parts, rig)
 s = bpy.context.scene.bbw_settings
 s.resolution, s.influences = 4000, 4
-res = bpy.ops.object.bbw_parent_set("INVOKE_DEFAULT")  # as the menu calls it
-check(res == {"FINISHED"}, f"With Bounded Biharmonic Weights finished ({res}, "
-      f"{time.time() - t0:.1f} s)")
+check(bpy.ops.object.bbw_parent_set.poll(), "the operator is available with meshes and an armature")
+reports = []
+job = core.Job(rig, parts, resolution=s.resolution, influences=s.influences)
+res, _ = drive(bbw_blender.ModalBinding(job, lambda k, m: reports.append((k, m))),
+               [Event("MOUSEMOVE"), Event("ESC")])
+print("Esc:", res, reports)
+check(res == {"CANCELLED"} and job.cancelled and reports and "WARNING" in reports[-1][0]
+      and "cancelled" in reports[-1][1], "Esc cancels the binding, with a warning")
+check(all(not o.vertex_groups and not o.modifiers and o.parent is None for o in parts),
+      "cancelled: nothing changed (no vertex groups, modifiers or parenting)")
+reports = []
+job = core.Job(rig, parts, resolution=s.resolution, influences=s.influences)
+res, steps = drive(bbw_blender.ModalBinding(job, lambda k, m: reports.append((k, m))),
+                   [Event("ESC")], esc_in_stage="weights")
+print("Esc while solving:", res, steps, reports)
+check(res == {"CANCELLED"} and job.cancelled and "WARNING" in reports[-1][0],
+      f"Esc while solving (after {steps} timer steps) cancels it too: {reports[-1][1]}")
+check(all(not o.vertex_groups and not o.modifiers and o.parent is None for o in parts),
+      "cancelled: nothing changed")
+
+t0 = time.time()
+reports = []
+job = core.Job(rig, parts, resolution=s.resolution, influences=s.influences)
+res, steps = drive(bbw_blender.ModalBinding(job, lambda k, m: reports.append((k, m))),
+                   [Event("MOUSEMOVE")])
+for k, m in reports:
+    print(" ", k, m[:160])
+check(res == {"FINISHED"} and steps >= 2 and job.fraction > 0.9,
+      f"the modal binding finished ({res}) after {steps} timer steps while the job ran in its "
+      f"thread, {time.time() - t0:.1f} s")
+check(any("INFO" in k and "13967 of 13967 vertices weighted" in m for k, m in reports),
+      "the info report says every vertex is weighted")
 import json  # noqa: E402
 
 report = json.loads(s.last_report)
