@@ -61,7 +61,8 @@ int main(int argc, char** argv) {
   app.add_option("W", weights, "weights (.dmat), one row per vertex of SHAPE");
   app.add_option(
       "--pose", pose,
-      "pose: .json, relative bone rotations (.dmat) or a .bvh motion (frame 0; play it in the UI)");
+      "pose: .json, relative bone rotations (.dmat), or a motion: .bvh or a glTF animation "
+      "(.glb .gltf; frame 0, play it in the UI)");
   app.add_option("--screenshot", shot, "render one frame to this PNG and exit");
   app.add_option("--size", size, "window size WxH")->capture_default_str();
   app.add_option("--script", script, "run the actions in FILE (docs/viewer.md), then exit");

@@ -343,10 +343,8 @@ bool Viewer::export_gltf(const std::string& path) {
       GltfAnimation a;
       if (motion_) {
         a.name = fs::path(motion_path_).stem().string();
-        for (int f = 0; f < motion_->num_frames(); ++f) {
-          a.times.push_back(f * motion_->frame_time);
-          a.rotations.push_back(motion_frame_rotations(H_, *motion_, f));
-        }
+        a.times = motion_->times;
+        a.rotations = motion_->dq;
       } else if (std::any_of(bone_dq_.begin(), bone_dq_.end(), [](const Eigen::Quaterniond& q) {
                    return std::abs(std::abs(q.w()) - 1.0) > 1e-12;
                  })) {

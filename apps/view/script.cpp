@@ -96,7 +96,7 @@ int run_script(Viewer& v, GLFWwindow* w, const std::string& path) {
       } else if (a == "frame" && t.size() == 2) {
         ok = v.set_motion_frame(std::stoi(t[1]));
       } else if ((a == "play" || a == "pause") && t.size() == 1) {
-        v.playing = a == "play";
+        if (v.playing != (a == "play")) v.toggle_play();
       } else if (a == "tool" && t.size() == 2) {
         const std::string& n = t[1];
         if (n == "select")

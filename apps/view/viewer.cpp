@@ -17,6 +17,7 @@
 #include "bbw/character.hpp"
 #include "bbw/error.hpp"
 #include "bbw/examples.hpp"
+#include "bbw/gltf_motion.hpp"
 #include "bbw/io.hpp"
 #include "bbw/render.hpp"
 #include "bbw/weights.hpp"
@@ -271,7 +272,7 @@ bool Viewer::open_any(const std::string& path) {
     }
     return load_pose(path);
   }
-  if (e == ".bvh") return load_pose(path);
+  if (e == ".bvh" || e == ".glb" || e == ".gltf") return load_motion(path);
   return open(path);
 }
 
@@ -307,7 +308,7 @@ bool Viewer::load_weights(const std::string& path) {
 
 bool Viewer::load_pose(const std::string& path) {
   const std::string e = lower_ext(path);
-  if (e == ".bvh") return load_motion(path);
+  if (e == ".bvh" || e == ".glb" || e == ".gltf") return load_motion(path);
   return guarded([&] {
     if (e == ".dmat") {
       bone_dq_ = read_bone_rotations(path, H_);
@@ -315,7 +316,7 @@ bool Viewer::load_pose(const std::string& path) {
     } else if (e == ".json") {
       set_pose(read_pose(path, H_));
     } else {
-      throw Error(path + ": unknown pose format (expected .json, .dmat or .bvh)");
+      throw Error(path + ": unknown pose format (expected .json, .dmat, .bvh, .glb or .gltf)");
     }
     pose_dirty_ = true;
   });
@@ -461,36 +462,59 @@ bool Viewer::set_depth(int j, double depth) {
 
 bool Viewer::load_motion(const std::string& path) {
   return guarded([&] {
-           Motion M = read_bvh(path);
-           if (M.num_frames() == 0) throw ParseError(path, 0, "the motion has no frames");
-           (void)motion_frame_rotations(H_, M, 0);  // its joints drive this rig's bones (by name)
-           motion_ = std::move(M);
+           MotionFrames mf;
+           const int np = static_cast<int>(H_.P.size());
+           const Eigen::Index nb = H_.BE.rows();
+           const std::string e = lower_ext(path);
+           if (e == ".glb" || e == ".gltf") {
+             const BoneMotion bm = read_gltf_bone_motion(path, H_);
+             mf.times = bm.times;
+             mf.dq = bm.rotations;
+             mf.dt.assign(bm.times.size(),
+                          std::vector<Eigen::Vector3d>(static_cast<std::size_t>(nb),
+                                                       Eigen::Vector3d::Zero()));
+             for (const std::string& n : bm.notes) messages_.push_back(path + ": " + n);
+           } else {
+             const Motion M = read_bvh(path);
+             // Each root's joint move: the frame pose's displacement of it.
+             const Eigen::VectorXi parents = bone_parents(H_);
+             for (int f = 0; f < M.num_frames(); ++f) {
+               mf.times.push_back(f * M.frame_time);
+               mf.dq.push_back(motion_frame_rotations(H_, M, f));
+               const Pose T = motion_frame_pose(H_, M, f);
+               std::vector<Eigen::Vector3d> dt(static_cast<std::size_t>(nb),
+                                               Eigen::Vector3d::Zero());
+               for (Eigen::Index i = 0; i < nb; ++i)
+                 if (parents(i) < 0) {
+                   const Eigen::Vector3d r = row3(H_.C, H_.BE(i, 0));
+                   dt[static_cast<std::size_t>(i)] = T[static_cast<std::size_t>(np + i)] * r - r;
+                 }
+               mf.dt.push_back(std::move(dt));
+             }
+           }
+           if (mf.num_frames() == 0) throw ParseError(path, 0, "the motion has no frames");
+           motion_ = std::move(mf);
            motion_path_ = path;
          }) &&
          set_motion_frame(0);
 }
 
+void Viewer::toggle_play() {
+  playing = !playing;
+  if (motion_) play_time_ = motion_->times[static_cast<std::size_t>(frame_)];
+}
+
 bool Viewer::set_motion_frame(int f) {
-  if (!motion_) return fail("no motion loaded (a .bvh)"), false;
+  if (!motion_) return fail("no motion loaded (a .bvh, .glb or .gltf)"), false;
   if (f < 0 || f >= motion_->num_frames())
     return fail(motion_path_ + ": no frame " + std::to_string(f) + " (it has " +
                 std::to_string(motion_->num_frames()) + ")"),
            false;
-  return guarded([&] {
-    // The bones' rotations, and each root's joint move (the pose's displacement of it).
-    bone_dq_ = motion_frame_rotations(H_, *motion_, f);
-    const Pose T = motion_frame_pose(H_, *motion_, f);
-    const Eigen::VectorXi parents = bone_parents(H_);
-    const int np = static_cast<int>(H_.P.size());
-    for (Eigen::Index i = 0; i < H_.BE.rows(); ++i) {
-      const Eigen::Vector3d r = row3(H_.C, H_.BE(i, 0));
-      bone_dt_[static_cast<std::size_t>(i)] =
-          parents(i) < 0 ? Eigen::Vector3d(T[static_cast<std::size_t>(np + i)] * r - r)
-                         : Eigen::Vector3d::Zero();
-    }
-    frame_ = f;
-    pose_dirty_ = true;
-  });
+  bone_dq_ = motion_->dq[static_cast<std::size_t>(f)];
+  bone_dt_ = motion_->dt[static_cast<std::size_t>(f)];
+  frame_ = f;
+  pose_dirty_ = true;
+  return true;
 }
 
 void Viewer::drawn_surface(Eigen::VectorXi& used, Eigen::MatrixXi& F) const {
@@ -1199,7 +1223,7 @@ void Viewer::key(int k, bool press) {
       colour = ColourMode::blend;
       break;
     case GLFW_KEY_SPACE:
-      if (motion_) playing = !playing, play_clock_ = 0.0;
+      if (motion_) toggle_play();
       break;
     case GLFW_KEY_LEFT:
     case GLFW_KEY_RIGHT:
@@ -1377,7 +1401,7 @@ void Viewer::draw_ui() {
     if (ImGui::Button("Reset pose")) reset_pose();
     if (motion_) {
       ImGui::Text("motion %s", name(motion_path_).c_str());
-      if (ImGui::Button(playing ? "Pause" : "Play")) playing = !playing, play_clock_ = 0.0;
+      if (ImGui::Button(playing ? "Pause" : "Play")) toggle_play();
       ImGui::SameLine();
       int f = frame_;
       ImGui::SetNextItemWidth(-1);
@@ -1412,14 +1436,13 @@ void Viewer::frame() {
   const double now = glfwGetTime();
   frame_ms_ = 0.9 * frame_ms_ + 0.1 * (now - last) * 1000.0;
   if (playing && motion_) {
-    // The motion's own clock; a slow frame skips frames rather than slowing the motion.
-    play_clock_ += now - last;
-    const double dt = motion_->frame_time > 0 ? motion_->frame_time : 1.0 / 30;
-    if (play_clock_ >= dt) {
-      const int step = static_cast<int>(play_clock_ / dt);
-      play_clock_ -= step * dt;
-      set_motion_frame((frame_ + step) % motion_->num_frames());
-    }
+    // The motion's own clock (a slow frame skips frames rather than slowing it), looping.
+    const std::vector<double>& t = motion_->times;
+    play_time_ += now - last;
+    if (play_time_ > t.back()) play_time_ = t.front();
+    const int f =
+        static_cast<int>(std::upper_bound(t.begin(), t.end(), play_time_) - t.begin()) - 1;
+    if (f != frame_) set_motion_frame(std::max(0, f));
   }
   last = now;
   poll_compute();

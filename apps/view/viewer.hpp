@@ -52,6 +52,15 @@ struct ComputeResult {
   Eigen::MatrixXi F;
 };
 
+// A motion on the skeleton, frame by frame: the bones' forward-kinematics rotations and
+// parent-joint moves (include/bbw/pose.hpp) at its times.
+struct MotionFrames {
+  std::vector<double> times;                        // #frames seconds, increasing
+  std::vector<std::vector<Eigen::Quaterniond>> dq;  // #frames by #BE
+  std::vector<std::vector<Eigen::Vector3d>> dt;     // #frames by #BE
+  int num_frames() const { return static_cast<int>(times.size()); }
+};
+
 class Viewer {
  public:
   explicit Viewer(GLFWwindow* window);
@@ -102,12 +111,15 @@ class Viewer {
   bool rename(int j, const std::string& name);
   bool set_depth(int j, double depth);
 
-  // A motion (BVH) on the skeleton: frame f's bone rotations and root moves (point handles
-  // keep their pose). Playing advances by the motion's frame time.
+  // A motion on the skeleton: a BVH (its joints drive the bones of the same name:
+  // motion_frame_rotations, root moves included) or a glTF animation (read_gltf_bone_motion:
+  // rotations at its keys). A frame sets the bones' pose; point handles keep theirs. Playing
+  // follows the motion's clock.
   bool load_motion(const std::string& path);
   int motion_frames() const { return motion_ ? motion_->num_frames() : 0; }
   int motion_frame() const { return frame_; }
   bool set_motion_frame(int f);
+  void toggle_play();
   bool playing = false;
 
   // One frame: the scene and the UI.
@@ -226,10 +238,10 @@ class Viewer {
   std::vector<Eigen::Vector3d> bone_dt_;
   Pose T_;
   // The loaded motion, its path and frame; the time played into the current frame.
-  std::optional<Motion> motion_;
+  std::optional<MotionFrames> motion_;
   std::string motion_path_;
   int frame_ = 0;
-  double play_clock_ = 0.0;
+  double play_time_ = 0.0;  // the motion's clock while playing
   bool pose_dirty_ = true;
 
   // Interaction.

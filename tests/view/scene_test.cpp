@@ -163,7 +163,8 @@ TEST(HeavyView, DragComposesOntoAJsonPose) {
 }
 
 // A BVH motion on the skeleton: frame 2 turns bone b by 60 degrees, so its picture differs
-// from frame 0's where b is and not at the left end; the glTF export carries the motion.
+// from frame 0's where b is and not at the left end; the glTF export carries the motion, and
+// played back from the glTF its frame 2 draws the same.
 TEST(HeavyView, MotionFrameMovesTheBones) {
   NEED_XVFB();
   test::TempDir dir;
@@ -177,7 +178,8 @@ TEST(HeavyView, MotionFrameMovesTheBones) {
         "0 0 0 0 0 0 0 0 0\n0 0 0 0 0 0 30 0 0\n0 0 0 0 0 0 60 0 0\n");
   write(dir.file("s.txt"),
         "open example:bar rig.json\ncompute\ncolour shape\npose turn.bvh\nscreenshot f0.png\n"
-        "frame 2\nscreenshot f2.png\nexport-gltf turn.glb\n");
+        "frame 2\nscreenshot f2.png\nexport-gltf turn.glb\n"
+        "reset-pose\npose turn.glb\nframe 2\nscreenshot g2.png\n");
   const ViewRun r = view("--script s.txt --size 1000x600", dir.path());
   ASSERT_EQ(r.code, 0) << r.err;
   const Shot f0 = load(dir.file("f0.png")), f2 = load(dir.file("f2.png"));
@@ -200,6 +202,9 @@ TEST(HeavyView, MotionFrameMovesTheBones) {
                 Eigen::AngleAxisf(c.rotations[2]).angle() < 1.06f;
   }
   EXPECT_TRUE(b_turns);
+  // The exported animation played back (read_gltf_bone_motion) draws frame 2 again.
+  const Shot g2 = load(dir.file("g2.png"));
+  EXPECT_LT(differing(f2, g2), f2.count_shape() / 500);
 }
 
 }  // namespace
