@@ -254,14 +254,21 @@ void GlScene::set_mesh(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F,
   if (uv.rows() == V.rows()) UVf = uv.cast<float>();
   upload(vbo_uv_, UVf.data(), sizeof(float) * static_cast<std::size_t>(UVf.size()));
   float_attribute(2, vbo_uv_, 2, 2, 0);
-  const Eigen::Matrix<std::uint32_t, Eigen::Dynamic, 3, Eigen::RowMajor> Fu =
-      F.cast<std::uint32_t>();
-  glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, ibo_);
-  glBufferData(GL_ELEMENT_ARRAY_BUFFER, static_cast<GLsizeiptr>(sizeof(std::uint32_t) * Fu.size()),
-               Fu.data(), GL_STATIC_DRAW);
+  set_triangles(F);
   set_scalar(Eigen::VectorXf::Zero(V.rows()));
   set_colours(Eigen::MatrixXf::Zero(V.rows(), 3));
   clear_influences();
+  glBindVertexArray(0);
+}
+
+void GlScene::set_triangles(const Eigen::MatrixXi& F) {
+  if (F.rows() * 3 != n_indices_) throw std::logic_error("GlScene::set_triangles: wrong count");
+  const Eigen::Matrix<std::uint32_t, Eigen::Dynamic, 3, Eigen::RowMajor> Fu =
+      F.cast<std::uint32_t>();
+  glBindVertexArray(vao_);
+  glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, ibo_);
+  glBufferData(GL_ELEMENT_ARRAY_BUFFER, static_cast<GLsizeiptr>(sizeof(std::uint32_t) * Fu.size()),
+               Fu.data(), GL_STATIC_DRAW);
   glBindVertexArray(0);
 }
 

@@ -33,6 +33,8 @@ class GlScene {
 
   // The rest mesh: V #V by 3, F #F by 3. uv (#V by 2) may be empty.
   void set_mesh(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F, const Eigen::MatrixXd& uv);
+  // The same triangles in another draw order (2D layering), #F by 3.
+  void set_triangles(const Eigen::MatrixXi& F);
   // Per-vertex influences (kGpuInfluences slots, empty slots index 0 weight 0).
   void set_influences(const FixedInfluences<float>& I);
   void clear_influences();

@@ -346,6 +346,7 @@ void Viewer::handles_changed() {
     if (W_.size() > 0) messages_.push_back("handles changed: compute the weights again");
     W_.resize(0, 0);
     scene_->clear_influences();
+    if (V_.rows() > 0) update_draw_order();
   }
   point_T_.assign(static_cast<std::size_t>(H_.P.size()), Eigen::Affine3d::Identity());
   bone_dq_.assign(static_cast<std::size_t>(H_.BE.rows()), Eigen::Quaterniond::Identity());
@@ -415,6 +416,7 @@ void Viewer::set_weights(const Eigen::MatrixXd& W) {
   top_k_deviation_ = top.max_deviation;
   influences_ = fixed_influences<float>(top, static_cast<int>(W_.cols()));
   scene_->set_influences(influences_);
+  update_draw_order();
   update_colours();
   pose_dirty_ = true;
 }
@@ -457,6 +459,7 @@ bool Viewer::set_depth(int j, double depth) {
   if (dim_ != 2) return fail("depth values are for 2D shapes"), false;
   if (H_.depth.size() != H_.num_weights()) H_.depth = Eigen::VectorXd::Zero(H_.num_weights());
   H_.depth(j) = depth;
+  if (V_.rows() > 0) update_draw_order();
   return true;
 }
 
@@ -517,7 +520,14 @@ bool Viewer::set_motion_frame(int f) {
   return true;
 }
 
+Eigen::MatrixXi Viewer::drawn_faces() const {
+  const bool layered = dim_ == 2 && W_.rows() == V_.rows() && W_.rows() > 0 &&
+                       H_.depth.size() == W_.cols() && (H_.depth.array() != 0.0).any();
+  return layered ? depth_sorted_faces(F_, vertex_depth(W_, H_.depth)) : F_;
+}
+
 void Viewer::drawn_surface(Eigen::VectorXi& used, Eigen::MatrixXi& F) const {
+  const Eigen::MatrixXi D = drawn_faces();
   std::vector<int> map(static_cast<std::size_t>(V_.rows()), -1);
   for (Eigen::Index k = 0; k < F_.size(); ++k) map[static_cast<std::size_t>(F_(k))] = 0;
   int n = 0;
@@ -526,8 +536,8 @@ void Viewer::drawn_surface(Eigen::VectorXi& used, Eigen::MatrixXi& F) const {
   used.resize(n);
   for (Eigen::Index v = 0; v < V_.rows(); ++v)
     if (map[static_cast<std::size_t>(v)] >= 0) used(map[static_cast<std::size_t>(v)]) = int(v);
-  F.resize(F_.rows(), 3);
-  for (Eigen::Index k = 0; k < F_.size(); ++k) F(k) = map[static_cast<std::size_t>(F_(k))];
+  F.resize(D.rows(), 3);
+  for (Eigen::Index k = 0; k < D.size(); ++k) F(k) = map[static_cast<std::size_t>(D(k))];
 }
 
 void Viewer::select(int j) {

@@ -196,6 +196,10 @@ class Viewer {
   // The drawn surface's vertices (ascending indices into V_) and its triangles renumbered
   // into them: what is exported (a tet mesh's interior vertices are left out).
   void drawn_surface(Eigen::VectorXi& used, Eigen::MatrixXi& F) const;
+  // The triangles in draw order: 2D with depth values, back to front by the weights' blend
+  // of the handles' depths (depth_sorted_faces: larger depth on top); else F_.
+  Eigen::MatrixXi drawn_faces() const;
+  void update_draw_order() { scene_->set_triangles(drawn_faces()); }
   Eigen::Matrix4f view_projection() const;
   Eigen::Vector2d project(const Eigen::Vector3d& x) const;
   void ray(double x, double y, Eigen::Vector3d& origin, Eigen::Vector3d& dir) const;

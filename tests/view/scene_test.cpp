@@ -207,5 +207,33 @@ TEST(HeavyView, MotionFrameMovesTheBones) {
   EXPECT_LT(differing(f2, g2), f2.count_shape() / 500);
 }
 
+// 2D depth values layer the shape: the bar's right end dragged over its middle is drawn on
+// top of it, or under it once the middle handle's depth is the larger.
+TEST(HeavyView, DepthValuesLayerAFold) {
+  NEED_XVFB();
+  test::TempDir dir;
+  write(dir.file("s.txt"),
+        "open example:bar\ncompute\ncolour blend\nscreenshot rest.png\n"
+        "depth 2 1\ndrag 2 -213 0\nscreenshot over.png\n"
+        "depth 2 0\ndepth 1 1\nscreenshot under.png\nexport-obj under.obj\n");
+  const ViewRun r = view("--script s.txt --size 1000x600", dir.path());
+  ASSERT_EQ(r.code, 0) << r.err;
+  const Shot rest = load(dir.file("rest.png")), over = load(dir.file("over.png")),
+             under = load(dir.file("under.png"));
+  // The colours of the middle and of the right end, beside their handles at rest.
+  // (A little right of the middle handle and above it, off its dot: inside the overlap.)
+  const int mx = int(std::lround(rest.hx(1))) + 8, my = int(std::lround(rest.hy(1))) - 30;
+  const int rx = int(std::lround(rest.hx(2))) + 8;
+  auto close = [](const unsigned char* p, const unsigned char* q) {
+    return std::abs(p[0] - q[0]) + std::abs(p[1] - q[1]) + std::abs(p[2] - q[2]) < 40;
+  };
+  ASSERT_FALSE(close(rest.at(mx, my), rest.at(rx, my)));
+  EXPECT_NEAR(over.hx(2), rest.hx(1), 1.0);  // the right end lies on the middle
+  EXPECT_TRUE(close(over.at(mx, my), rest.at(rx, my))) << "the right end on top";
+  EXPECT_TRUE(close(under.at(mx, my), rest.at(mx, my))) << "the middle on top";
+  // The export keeps the draw order (triangles back to front).
+  EXPECT_EQ(read_triangle_mesh(dir.file("under.obj")).F.rows(), 800);
+}
+
 }  // namespace
 }  // namespace bbw
