@@ -56,7 +56,7 @@ TEST(HeavyView, SceneSavesAndReloadsTheSamePicture) {
         "open example:bar\nscreenshot rest.png\ncompute\ncolour shape\n"
         "drag 2 0 -100\nscale 0 40 0\nrotate 1 30 0\n"
         "rename 1 centre handle\ndepth 1 0.5\n"
-        "screenshot a.png\nsave-scene sub/bar.json\n");
+        "screenshot a.png\nsave-scene sub/bar.json\nsave-scene sub/embedded.json embed\n");
   const ViewRun r = view("--script s.txt --size 1000x600", dir.path());
   ASSERT_EQ(r.code, 0) << r.err;
   const ViewRun o = view("sub/bar.json --size 1000x600 --screenshot b.png", dir.path());
@@ -73,6 +73,11 @@ TEST(HeavyView, SceneSavesAndReloadsTheSamePicture) {
     EXPECT_NEAR(b.hy(j), a.hy(j), 0.01) << "handle " << j;
   }
   EXPECT_EQ(b.meta["weights"], true);
+  // The shape embedded (its mesh in the scene, no path) reloads the same.
+  write(dir.file("e.txt"), "scene sub/embedded.json\nscreenshot c.png\n");
+  const ViewRun e = view("--script e.txt --size 1000x600", dir.path());
+  ASSERT_EQ(e.code, 0) << e.err;
+  EXPECT_LT(differing(a, load(dir.file("c.png"))), a.count_shape() / 500);
   std::ifstream f(dir.file("sub/bar.json"));
   const nlohmann::json scene = nlohmann::json::parse(f);
   EXPECT_EQ(scene["handles"]["names"][1], "centre handle");
@@ -92,6 +97,20 @@ TEST(HeavyView, SceneSavesAndReloadsTheSamePicture) {
   const nlohmann::json ps = nlohmann::json::parse(g);
   EXPECT_EQ(ps["shape"], "../puppet.png");
   EXPECT_TRUE(ps.contains("mesh"));
+}
+
+// A scene that does not fit its shape is refused, naming the scene and the key.
+TEST(HeavyView, BadSceneIsRefusedInItsWords) {
+  NEED_XVFB();
+  test::TempDir dir;
+  write(dir.file("bad.json"),
+        R"({"format": "bbw-view-scene", "shape": "example:bar", "dim": 2,
+            "handles": {"C": [[0, 0]], "P": [0], "BE": [], "CE": [], "CF": [], "PE": [],
+                        "names": [], "depth": []},
+            "weights": [[1], [1]]})");
+  const ViewRun r = view("bad.json --screenshot x.png", dir.path());
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("bad.json: weights: 2 rows for 451 vertices"), std::string::npos) << r.err;
 }
 
 // The posed mesh exported as OBJ reads back (read_triangle_mesh) with the handle's vertex
