@@ -18,6 +18,7 @@
 #include "bbw/error.hpp"
 #include "bbw/examples.hpp"
 #include "bbw/gltf_motion.hpp"
+#include "bbw/handles_json_writer.hpp"
 #include "bbw/io.hpp"
 #include "bbw/render.hpp"
 #include "bbw/weights.hpp"
@@ -325,10 +326,66 @@ bool Viewer::load_pose(const std::string& path) {
 bool Viewer::save_handles(const std::string& path) {
   return guarded([&] {
     const std::string e = lower_ext(path);
-    if (e != ".tgf") throw Error(path + ": handles are saved as .tgf");
-    write_handles_tgf(path, H_, plane_z_);
+    if (e == ".tgf") {
+      write_handles_tgf(path, H_, plane_z_);
+      messages_.push_back("wrote " + path);
+      return;
+    }
+    if (e != ".json") throw Error(path + ": handles are saved as .tgf or .json");
+    const std::vector<int> order = write_handles_json(path, H_);
+    bool same = true;
+    for (std::size_t k = 0; k < order.size(); ++k) same = same && order[k] == int(k);
     messages_.push_back("wrote " + path);
+    if (same) return;
+    // The file numbers the handles in its own order: take it, so what is saved next (the
+    // weights) matches the file.
+    adopt_order(read_handles_json(path), order);
+    messages_.push_back("the handles are renumbered in the file's order");
   });
+}
+
+void Viewer::adopt_order(const Handles& R, const std::vector<int>& order) {
+  const int np = static_cast<int>(H_.P.size());
+  std::vector<Eigen::Affine3d> point_T(static_cast<std::size_t>(np));
+  std::vector<Eigen::Quaterniond> dq(bone_dq_.size());
+  std::vector<Eigen::Vector3d> dt(bone_dt_.size());
+  std::vector<int> new_of_old(order.size());
+  for (std::size_t k = 0; k < order.size(); ++k) {
+    const int j = order[k];
+    new_of_old[static_cast<std::size_t>(j)] = static_cast<int>(k);
+    if (static_cast<int>(k) < np) {
+      point_T[k] = point_T_[static_cast<std::size_t>(j)];
+    } else {
+      dq[k - np] = bone_dq_[static_cast<std::size_t>(j - np)];
+      dt[k - np] = bone_dt_[static_cast<std::size_t>(j - np)];
+    }
+  }
+  Eigen::MatrixXd W;
+  if (W_.rows() > 0) {
+    W.resize(W_.rows(), W_.cols());
+    for (std::size_t k = 0; k < order.size(); ++k) W.col(Eigen::Index(k)) = W_.col(order[k]);
+  }
+  std::optional<MotionFrames> motion = motion_;
+  if (motion)
+    for (std::size_t f = 0; f < motion->dq.size(); ++f)
+      for (std::size_t k = std::size_t(np); k < order.size(); ++k) {
+        motion->dq[f][k - np] = motion_->dq[f][static_cast<std::size_t>(order[k] - np)];
+        motion->dt[f][k - np] = motion_->dt[f][static_cast<std::size_t>(order[k] - np)];
+      }
+  const int selected = selected_ >= 0 ? new_of_old[static_cast<std::size_t>(selected_)] : -1;
+  const std::string motion_path = motion_path_;
+  const int frame = frame_;
+  H_ = R;
+  handles_changed();  // drops the weights and the motion: restored below
+  if (W.rows() > 0) set_weights(W);
+  point_T_ = point_T;
+  bone_dq_ = dq;
+  bone_dt_ = dt;
+  motion_ = motion;
+  motion_path_ = motion_path;
+  frame_ = frame;
+  select(selected);
+  pose_dirty_ = true;
 }
 
 bool Viewer::save_weights(const std::string& path) {
@@ -1310,7 +1367,7 @@ void Viewer::draw_ui() {
     ImGui::InputText("##path", path_buffer_, sizeof path_buffer_);
     ImGui::SameLine();
     if (ImGui::Button("Open")) open_any(path_buffer_);
-    if (ImGui::Button("Save handles (.tgf)")) save_handles(path_buffer_);
+    if (ImGui::Button("Save handles")) save_handles(path_buffer_);
     ImGui::SameLine();
     if (ImGui::Button("Save weights (.dmat)")) save_weights(path_buffer_);
     if (ImGui::Button("Save scene (.json)")) save_scene(path_buffer_);

@@ -192,6 +192,9 @@ class Viewer {
       return false;
     }
   }
+  // H_ becomes R, the same handles numbered as order says (order[k]: the old number of new
+  // handle k); the weights, pose, motion and selection follow.
+  void adopt_order(const Handles& R, const std::vector<int>& order);
   void ensure_names();  // every handle named, so a rename keeps the others' labels
   // The drawn surface's vertices (ascending indices into V_) and its triangles renumbered
   // into them: what is exported (a tet mesh's interior vertices are left out).

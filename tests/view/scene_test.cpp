@@ -99,6 +99,32 @@ TEST(HeavyView, SceneSavesAndReloadsTheSamePicture) {
   EXPECT_TRUE(ps.contains("mesh"));
 }
 
+// Handles saved as JSON keep names; when the file numbers them otherwise (a point added
+// after a cage goes before it) the viewer takes the file's numbering, so the weights saved
+// next open with the file and draw the same.
+TEST(HeavyView, HandlesSavedAsJsonOpenWithTheirWeights) {
+  NEED_XVFB();
+  test::TempDir dir;
+  write(dir.file("s.txt"),
+        "open example:bar\ntool cage\nclick-at 1.8 0.3 0\nclick-at 1.8 -0.3 0\nkey enter\n"
+        "tool point\nclick-at -1.0 0 0\ntool select\ncompute\nrename 5 late\nselect 5\n"
+        "colour weight\nscreenshot before.png\nsave-handles h.json\nsave-weights W.dmat\n");
+  const ViewRun r = view("--script s.txt --size 1000x600", dir.path());
+  ASSERT_EQ(r.code, 0) << r.err;
+  const Handles H = read_handles_json(dir.file("h.json"));
+  ASSERT_EQ(H.num_weights(), 6);
+  EXPECT_EQ(H.names[3], "late");  // the explicit points first, then the cage's two vertices
+  EXPECT_EQ(H.CE.rows(), 1);
+  write(dir.file("t.txt"),
+        "open example:bar h.json W.dmat\nselect 3\ncolour weight\n"
+        "screenshot after.png\n");
+  const ViewRun o = view("--script t.txt --size 1000x600", dir.path());
+  ASSERT_EQ(o.code, 0) << o.err;
+  const Shot a = load(dir.file("before.png")), b = load(dir.file("after.png"));
+  EXPECT_GT(a.count_shape(), 20000);
+  EXPECT_LT(differing(a, b), a.count_shape() / 500);
+}
+
 // A scene that does not fit its shape is refused, naming the scene and the key.
 TEST(HeavyView, BadSceneIsRefusedInItsWords) {
   NEED_XVFB();
