@@ -21,24 +21,27 @@ struct BoxQpOptions {
   double tol = 1e-8;
   double accuracy = 0.0;
   int max_iter = 200;  // active-set iterations per column
-  int threads = 0;     // 0: hardware threads
+  // Certificate steps: where the returned column's bound is above tighten_above, up to this
+  // many exact steps from it tighten the bound (docs/certificate.md); the column itself is
+  // not changed. 0: none.
+  int tighten_steps = 3;
+  double tighten_above = 1e-5;
+  int threads = 0;  // 0: hardware threads
   // ADMM iterations on all columns at once before the exact active-set phase (one
   // factorisation of A + rho I serves them all); 0 disables it.
   int admm_iterations = 0;  // at most this many
   double admm_tol = 1e-6;   // a column stops once max |x - z| is below this
   // Step the columns in batches (one a worker while more than 8 are live, at most 32 each,
   // formed again every 16 steps); false: one batch of all columns on one worker. Either
-  // way the workers without a batch run the exact phase of the columns done with ADMM
-  // (measured in docs/performance-history.md). The answers are the same bit for bit up to 32
-  // columns; past that one batch goes through CHOLMOD's solve, equal only to rounding.
+  // way the workers without a batch run the exact phase of the columns done with ADMM.
+  // The answers are the same bit for bit up to 32 columns; past that one batch goes
+  // through CHOLMOD's solve, equal only to rounding.
   bool admm_parallel_columns = true;
   // With two workers and a factor of A + rho I of at least this many entries, the two
   // carry one batch together where they would carry two (one solve, its tree split
-  // between them, reads the factor once; at this size the solves are bound by reading
-  // it). Every ADMM solve then follows that split's arithmetic, so the answers stay the
-  // same bit for bit on 1 or 2 threads and in any batching, and differ from a run below
-  // the threshold by rounding only. 4 M entries is 32 MB of values: below that (the hand,
-  // the circle) a team solve cost what two solves at once do (docs/performance-history.md).
+  // between them, reads the factor once). Every ADMM solve then follows that split's
+  // arithmetic, so the answers stay the same bit for bit on 1 or 2 threads and in any
+  // batching, and differ from a run below the threshold by rounding only.
   double team_solve_min_entries = 4e6;
   double admm_rho = 0.0;  // 0: automatic, admm_rho_scale * mean(diag A)
   // bbw() passes automatic_admm_rho_scale() (3e-3, less on large tet meshes).

@@ -38,29 +38,22 @@ struct BbwOptions {
   // At most this many (Anderson-accelerated) ADMM iterations on all handles at once, with
   // one shared factorisation, to predict the active sets before the exact phase; a handle
   // stops once its max |x - z| <= admm_tol. 0 starts from the unconstrained solution.
-  // The cap binds only where ADMM has not settled by then: on the armadillo, with the
-  // exact phase's factorisations as cheap as they are now, 400, 600, 800 and 1000
-  // iterations gave 19.2, 14.5-16.9, 17.7 and 18.5-19.6 s in all (docs/performance-history.md).
+  // (How the defaults were chosen: docs/performance-history.md.)
   int admm_iterations = 600;
-  // 0: automatic, 1e-7 on tets, 1e-5 on triangles (ADMM converges more slowly there and
-  // exact iterations are cheap): where a shorter prediction, with the exact iterations it
-  // leaves, was fastest (docs/performance-history.md).
+  // 0: automatic (automatic_admm_tol: 1e-7 on tets, 1e-5 on triangles).
   double admm_tol = 0.0;
   // How ADMM runs: handles in batches, one a worker while more than 8 are live, the other
   // workers starting the exact phase of the handles done (each batch solving with the
-  // shared factor), or one batch of all handles (measured in docs/performance-history.md).
+  // shared factor), or one batch of all handles.
   enum class AdmmLayout { thread_groups, one_loop } admm_layout = AdmmLayout::thread_groups;
-  // ADMM penalty rho = scale * mean(diag Q_ff). 0: automatic, 3e-3 on triangles and on tet
-  // meshes up to 8,000 free vertices, 3e-3 * (8000 / n)^(2/3) on larger tet meshes: ADMM
-  // converges fastest near rho = sqrt(lambda_min lambda_max) of the free block, which in
-  // units of its diagonal (~lambda_max) shrinks like h^2 as the mesh is refined. Calibrated
-  // on the hand (3e-3 best of 3e-4 / 1e-3 / 3e-3), checked on the armadillo
-  // (docs/performance-history.md).
+  // ADMM penalty rho = scale * mean(diag Q_ff). 0: automatic (automatic_admm_rho_scale:
+  // 3e-3 on triangles and on tet meshes up to 8,000 free vertices, 3e-3 * (8000 / n)^(2/3) on
+  // larger tet meshes, following rho ~ sqrt(lambda_min lambda_max) of the free block, which
+  // in units of its diagonal shrinks like h^2 as the mesh is refined).
   double admm_rho_scale = 0.0;
   // Exact phase: an iteration whose label changes lie, with this many rings (of Q's graph)
   // around them, in a small part of the free set solves on that region alone, holding the
-  // other values (0: every iteration factorises the whole free set;
-  // docs/performance-history.md).
+  // other values (0: every iteration factorises the whole free set).
   int local_rings = 1;
   // Bytes the solve may allocate (0: no limit): before factorising, bbw() estimates its
   // peak from the symbolic analysis and throws ResourceLimit with the estimate when it is
@@ -90,9 +83,10 @@ const char* to_string(SolveStatus s);
 
 struct HandleReport {
   SolveStatus status = SolveStatus::converged;
-  int iterations = 0;        // active-set iterations (0: its prediction was certified as it is)
-  int local_iterations = 0;  // of which solved on a region of the free set only
-  double kkt = 0.0;          // KKT relative residual of the raw solution
+  int iterations = 0;         // active-set iterations (0: its prediction was certified as it is)
+  int local_iterations = 0;   // of which solved on a region of the free set only
+  int certificate_steps = 0;  // exact steps that only tightened error_bound (not returned)
+  double kkt = 0.0;           // KKT relative residual of the raw solution
   // Certified upper bound on max_i |w_i - w*_i| of the raw solution w against the exact
   // QP solution w* (for `constraint`: over all weights of the coupled problem); infinite
   // when none could be certified (docs/certificate.md).

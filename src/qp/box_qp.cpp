@@ -331,9 +331,38 @@ HandleReport solve_column(const Problem& P, int j, const Eigen::VectorXd& r,
       if (local) x = xc;
     }
   }
+  if (!std::isfinite(best_bound)) best_bound = error_bound_at(P, j, r, best, context);
+  // Certificate steps (docs/certificate.md): for any feasible x', |best - x*| <= |best - x'|
+  // + B(x'), nearly |best - x*| itself once x' is much closer to x* than best is. x' is an
+  // exact step from best on the labels its gradient gives (free inside the box and where the
+  // gradient pulls off a bound: PDAS's next iterate, solved on the whole free set); each
+  // further step starts from the last x'. Only the bound changes: best is returned.
+  if (opt.tighten_steps > 0 && best_bound > opt.tighten_above && std::isfinite(best_bound) &&
+      rep.status != SolveStatus::cancelled && rep.status != SolveStatus::numerical_failure) {
+    constexpr double u = std::numeric_limits<double>::epsilon() / 2.0;
+    Eigen::VectorXd z = best;
+    local = false;
+    for (int step = 0; step < opt.tighten_steps; ++step) {
+      gradient_and_rounding(A, z, r, g, rounding);
+      for (int i = 0; i < n; ++i)
+        state[i] = z[i] > 0.0 && z[i] < 1.0 ? kFree
+                   : z[i] <= 0.0            ? (g[i] < 0.0 ? kFree : kLower)
+                                            : (g[i] > 0.0 ? kFree : kUpper);
+      if (!exact_step()) break;
+      xc = x.cwiseMax(0.0).cwiseMin(1.0);
+      const double bz = error_bound_at(P, j, r, xc, context);
+      // Each difference is rounded once: |fl(a - b)| (1 + u) >= |a - b|.
+      const double d = (best - xc).cwiseAbs().maxCoeff() * (1.0 + 2.0 * u);
+      const double t = (d + bz) * (1.0 + 2.0 * u);
+      best_bound = std::min(best_bound, t);
+      ++rep.certificate_steps;
+      if (bz <= 0.25 * d) break;  // another step could take at most a fifth off
+      z = xc;
+    }
+  }
   x_out = best;
   rep.kkt = best_kkt;
-  rep.error_bound = std::isfinite(best_bound) ? best_bound : error_bound_at(P, j, r, best, context);
+  rep.error_bound = best_bound;
   rep.output_error_bound = rep.error_bound;
   for (int i = 0; i < n; ++i) {
     rep.at_lower += best[i] == 0.0;
@@ -672,6 +701,9 @@ bool BoxQpOptions::is_valid(std::string* why) const {
   if (tol == 0.0 && accuracy == 0.0)
     return fail("tol and accuracy cannot both be 0 (no criterion)");
   if (max_iter < 1) return fail("max_iter must be at least 1");
+  if (tighten_steps < 0) return fail("tighten_steps must be >= 0 (0: no certificate steps)");
+  if (!finite_at_least(tighten_above, 0.0))
+    return fail("tighten_above must be a non-negative number");
   if (threads < 0) return fail("threads must be >= 0 (0: all hardware threads)");
   if (admm_iterations < 0) return fail("admm_iterations must be >= 0 (0: no ADMM)");
   if (!finite_at_least(admm_tol, 0.0)) return fail("admm_tol must be a non-negative number");

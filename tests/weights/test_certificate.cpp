@@ -1,8 +1,8 @@
 // The certified weight-error bound (docs/certificate.md): on meshes small enough to solve
 // to KKT 1e-13, solves stopped early (by accuracy, by the iteration cap) never report a
 // bound below their true error. Where the error is above 1e-6 the ratio bound / error is
-// printed and recorded as a test property (docs/certificate.md lists the measured ranges:
-// the 10x is not met by the lambda_min route).
+// printed and recorded as a test property, and for the solves stopped by an accuracy
+// (`--normalize none`) it is at most 10 (docs/certificate.md lists the measured ranges).
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -52,6 +52,19 @@ Case cube_points_case() {
   c.H.C << 0.25, 0.25, 0.25, 0.75, 0.5, 0.5, 0.25, 0.75, 0.75;
   c.H.P.resize(3);
   c.H.P << 0, 1, 2;
+  return c;
+}
+
+// A cube of tets with a closed cage triangle (in z = 1/2) inside it and a point below it.
+Case cube_cage_case() {
+  const auto m = bbw::testing::cube_tets(6);
+  Case c{"cage3d", m.V, m.T, {}};
+  c.H.C.resize(4, 3);
+  c.H.C << 1.0 / 6, 1.0 / 6, 0.5, 5.0 / 6, 1.0 / 6, 0.5, 0.5, 5.0 / 6, 0.5, 0.5, 0.5, 1.0 / 6;
+  c.H.P.resize(4);
+  c.H.P << 0, 1, 2, 3;
+  c.H.CF.resize(1, 3);
+  c.H.CF << 0, 1, 2;
   return c;
 }
 
@@ -137,6 +150,9 @@ Stats check_case(const Case& c) {
           const double ratio = bound / err;
           st.ratios[n == Normalize::divide].push_back(ratio);
           if (n == Normalize::none) st.worst_ratio = std::max(st.worst_ratio, ratio);
+          if (n == Normalize::none && s.max_iter >= 200) {
+            EXPECT_LE(ratio, 10.0) << c.name << ", " << s.what << ", handle " << j;
+          }
           std::printf("%-8s %-28s %-7s handle %2d: error %.3e bound %.3e ratio %.2f\n",
                       c.name.c_str(), s.what, to_string(n), j, err, bound, ratio);
         }
@@ -164,6 +180,9 @@ TEST(HeavyCertificate, BoundHoldsOnTheBarBones3D) {
 }
 TEST(Certificate, BoundHoldsOnACubePoints3D) {
   check_case(cube_points_case());
+}
+TEST(Certificate, BoundHoldsOnACage3D) {
+  check_case(cube_cage_case());
 }
 TEST(HeavyCertificate, BoundHoldsOnTheGingerbread) {
   check_case(example_case("gingerbread"));
