@@ -17,6 +17,7 @@
 #include "bbw/character.hpp"
 #include "bbw/error.hpp"
 #include "bbw/examples.hpp"
+#include "bbw/gltf_motion.hpp"
 #include "bbw/io.hpp"
 #include "bbw/render.hpp"
 #include "bbw/weights.hpp"
@@ -271,12 +272,12 @@ bool Viewer::open_any(const std::string& path) {
     }
     return load_pose(path);
   }
-  if (e == ".bvh") return load_pose(path);
+  if (e == ".bvh" || e == ".glb" || e == ".gltf") return load_motion(path);
   return open(path);
 }
 
 bool Viewer::load_handles(const std::string& path) {
-  try {
+  const bool ok = guarded([&] {
     if (kind_ == ShapeKind::none) throw Error(path + ": open a shape before its handles");
     Handles H = read_handles(path);
     validate_handles(H, path);
@@ -284,16 +285,13 @@ bool Viewer::load_handles(const std::string& path) {
     if (dim_ == 2 && H.C.cols() == 3 && H.C.rows() > 0 && kind_ != ShapeKind::domain) z = H.C(0, 2);
     H_ = handles_for_dim(H, dim_, z);
     handles_path_ = path;
-  } catch (const std::exception& ex) {
-    fail(ex.what());
-    return false;
-  }
-  handles_changed();
-  return true;
+  });
+  if (ok) handles_changed();
+  return ok;
 }
 
 bool Viewer::load_weights(const std::string& path) {
-  try {
+  return guarded([&] {
     if (kind_ == ShapeKind::picture || kind_ == ShapeKind::outline)
       if (V_.rows() == 0)
         throw Error(path + ": a picture's weights live on its meshed domain; compute them");
@@ -305,58 +303,41 @@ bool Viewer::load_weights(const std::string& path) {
                          " (#vertices of the shape x #handles)");
     set_weights(W);
     weights_path_ = path;
-  } catch (const std::exception& ex) {
-    fail(ex.what());
-    return false;
-  }
-  return true;
+  });
 }
 
 bool Viewer::load_pose(const std::string& path) {
-  try {
-    const std::string e = lower_ext(path);
+  const std::string e = lower_ext(path);
+  if (e == ".bvh" || e == ".glb" || e == ".gltf") return load_motion(path);
+  return guarded([&] {
     if (e == ".dmat") {
       bone_dq_ = read_bone_rotations(path, H_);
       std::fill(bone_dt_.begin(), bone_dt_.end(), Eigen::Vector3d::Zero());
     } else if (e == ".json") {
       set_pose(read_pose(path, H_));
-    } else if (e == ".bvh") {
-      return load_motion(path);
     } else {
-      throw Error(path + ": unknown pose format (expected .json, .dmat or .bvh)");
+      throw Error(path + ": unknown pose format (expected .json, .dmat, .bvh, .glb or .gltf)");
     }
-  } catch (const std::exception& ex) {
-    fail(ex.what());
-    return false;
-  }
-  pose_dirty_ = true;
-  return true;
+    pose_dirty_ = true;
+  });
 }
 
 bool Viewer::save_handles(const std::string& path) {
-  try {
+  return guarded([&] {
     const std::string e = lower_ext(path);
     if (e != ".tgf") throw Error(path + ": handles are saved as .tgf");
     write_handles_tgf(path, H_, plane_z_);
     messages_.push_back("wrote " + path);
-  } catch (const std::exception& ex) {
-    fail(ex.what());
-    return false;
-  }
-  return true;
+  });
 }
 
 bool Viewer::save_weights(const std::string& path) {
-  try {
+  return guarded([&] {
     if (W_.rows() == 0) throw Error(path + ": no weights yet: compute or load them");
     if (lower_ext(path) != ".dmat") throw Error(path + ": weights are saved as .dmat");
     write_dmat(path, W_);
     messages_.push_back("wrote " + path);
-  } catch (const std::exception& ex) {
-    fail(ex.what());
-    return false;
-  }
-  return true;
+  });
 }
 
 void Viewer::handles_changed() {
@@ -365,6 +346,7 @@ void Viewer::handles_changed() {
     if (W_.size() > 0) messages_.push_back("handles changed: compute the weights again");
     W_.resize(0, 0);
     scene_->clear_influences();
+    if (V_.rows() > 0) update_draw_order();
   }
   point_T_.assign(static_cast<std::size_t>(H_.P.size()), Eigen::Affine3d::Identity());
   bone_dq_.assign(static_cast<std::size_t>(H_.BE.rows()), Eigen::Quaterniond::Identity());
@@ -434,6 +416,7 @@ void Viewer::set_weights(const Eigen::MatrixXd& W) {
   top_k_deviation_ = top.max_deviation;
   influences_ = fixed_influences<float>(top, static_cast<int>(W_.cols()));
   scene_->set_influences(influences_);
+  update_draw_order();
   update_colours();
   pose_dirty_ = true;
 }
@@ -476,51 +459,75 @@ bool Viewer::set_depth(int j, double depth) {
   if (dim_ != 2) return fail("depth values are for 2D shapes"), false;
   if (H_.depth.size() != H_.num_weights()) H_.depth = Eigen::VectorXd::Zero(H_.num_weights());
   H_.depth(j) = depth;
+  if (V_.rows() > 0) update_draw_order();
   return true;
 }
 
 bool Viewer::load_motion(const std::string& path) {
-  try {
-    Motion M = read_bvh(path);
-    if (M.num_frames() == 0) throw ParseError(path, 0, "the motion has no frames");
-    (void)motion_frame_rotations(H_, M, 0);  // its joints drive this rig's bones (by name)
-    motion_ = std::move(M);
-    motion_path_ = path;
-  } catch (const std::exception& ex) {
-    fail(ex.what());
-    return false;
-  }
-  return set_motion_frame(0);
+  return guarded([&] {
+           MotionFrames mf;
+           const int np = static_cast<int>(H_.P.size());
+           const Eigen::Index nb = H_.BE.rows();
+           const std::string e = lower_ext(path);
+           if (e == ".glb" || e == ".gltf") {
+             const BoneMotion bm = read_gltf_bone_motion(path, H_);
+             mf.times = bm.times;
+             mf.dq = bm.rotations;
+             mf.dt.assign(bm.times.size(),
+                          std::vector<Eigen::Vector3d>(static_cast<std::size_t>(nb),
+                                                       Eigen::Vector3d::Zero()));
+             for (const std::string& n : bm.notes) messages_.push_back(path + ": " + n);
+           } else {
+             const Motion M = read_bvh(path);
+             // Each root's joint move: the frame pose's displacement of it.
+             const Eigen::VectorXi parents = bone_parents(H_);
+             for (int f = 0; f < M.num_frames(); ++f) {
+               mf.times.push_back(f * M.frame_time);
+               mf.dq.push_back(motion_frame_rotations(H_, M, f));
+               const Pose T = motion_frame_pose(H_, M, f);
+               std::vector<Eigen::Vector3d> dt(static_cast<std::size_t>(nb),
+                                               Eigen::Vector3d::Zero());
+               for (Eigen::Index i = 0; i < nb; ++i)
+                 if (parents(i) < 0) {
+                   const Eigen::Vector3d r = row3(H_.C, H_.BE(i, 0));
+                   dt[static_cast<std::size_t>(i)] = T[static_cast<std::size_t>(np + i)] * r - r;
+                 }
+               mf.dt.push_back(std::move(dt));
+             }
+           }
+           if (mf.num_frames() == 0) throw ParseError(path, 0, "the motion has no frames");
+           motion_ = std::move(mf);
+           motion_path_ = path;
+         }) &&
+         set_motion_frame(0);
+}
+
+void Viewer::toggle_play() {
+  playing = !playing;
+  if (motion_) play_time_ = motion_->times[static_cast<std::size_t>(frame_)];
 }
 
 bool Viewer::set_motion_frame(int f) {
-  if (!motion_) return fail("no motion loaded (a .bvh)"), false;
+  if (!motion_) return fail("no motion loaded (a .bvh, .glb or .gltf)"), false;
   if (f < 0 || f >= motion_->num_frames())
     return fail(motion_path_ + ": no frame " + std::to_string(f) + " (it has " +
                 std::to_string(motion_->num_frames()) + ")"),
            false;
-  try {
-    // The bones' rotations, and each root's joint move (the pose's displacement of it).
-    bone_dq_ = motion_frame_rotations(H_, *motion_, f);
-    const Pose T = motion_frame_pose(H_, *motion_, f);
-    const Eigen::VectorXi parents = bone_parents(H_);
-    const int np = static_cast<int>(H_.P.size());
-    for (Eigen::Index i = 0; i < H_.BE.rows(); ++i) {
-      const Eigen::Vector3d r = row3(H_.C, H_.BE(i, 0));
-      bone_dt_[static_cast<std::size_t>(i)] =
-          parents(i) < 0 ? Eigen::Vector3d(T[static_cast<std::size_t>(np + i)] * r - r)
-                         : Eigen::Vector3d::Zero();
-    }
-  } catch (const std::exception& ex) {
-    fail(ex.what());
-    return false;
-  }
+  bone_dq_ = motion_->dq[static_cast<std::size_t>(f)];
+  bone_dt_ = motion_->dt[static_cast<std::size_t>(f)];
   frame_ = f;
   pose_dirty_ = true;
   return true;
 }
 
+Eigen::MatrixXi Viewer::drawn_faces() const {
+  const bool layered = dim_ == 2 && W_.rows() == V_.rows() && W_.rows() > 0 &&
+                       H_.depth.size() == W_.cols() && (H_.depth.array() != 0.0).any();
+  return layered ? depth_sorted_faces(F_, vertex_depth(W_, H_.depth)) : F_;
+}
+
 void Viewer::drawn_surface(Eigen::VectorXi& used, Eigen::MatrixXi& F) const {
+  const Eigen::MatrixXi D = drawn_faces();
   std::vector<int> map(static_cast<std::size_t>(V_.rows()), -1);
   for (Eigen::Index k = 0; k < F_.size(); ++k) map[static_cast<std::size_t>(F_(k))] = 0;
   int n = 0;
@@ -529,8 +536,8 @@ void Viewer::drawn_surface(Eigen::VectorXi& used, Eigen::MatrixXi& F) const {
   used.resize(n);
   for (Eigen::Index v = 0; v < V_.rows(); ++v)
     if (map[static_cast<std::size_t>(v)] >= 0) used(map[static_cast<std::size_t>(v)]) = int(v);
-  F.resize(F_.rows(), 3);
-  for (Eigen::Index k = 0; k < F_.size(); ++k) F(k) = map[static_cast<std::size_t>(F_(k))];
+  F.resize(D.rows(), 3);
+  for (Eigen::Index k = 0; k < D.size(); ++k) F(k) = map[static_cast<std::size_t>(D(k))];
 }
 
 void Viewer::select(int j) {
@@ -1226,7 +1233,7 @@ void Viewer::key(int k, bool press) {
       colour = ColourMode::blend;
       break;
     case GLFW_KEY_SPACE:
-      if (motion_) playing = !playing, play_clock_ = 0.0;
+      if (motion_) toggle_play();
       break;
     case GLFW_KEY_LEFT:
     case GLFW_KEY_RIGHT:
@@ -1404,7 +1411,7 @@ void Viewer::draw_ui() {
     if (ImGui::Button("Reset pose")) reset_pose();
     if (motion_) {
       ImGui::Text("motion %s", name(motion_path_).c_str());
-      if (ImGui::Button(playing ? "Pause" : "Play")) playing = !playing, play_clock_ = 0.0;
+      if (ImGui::Button(playing ? "Pause" : "Play")) toggle_play();
       ImGui::SameLine();
       int f = frame_;
       ImGui::SetNextItemWidth(-1);
@@ -1439,14 +1446,13 @@ void Viewer::frame() {
   const double now = glfwGetTime();
   frame_ms_ = 0.9 * frame_ms_ + 0.1 * (now - last) * 1000.0;
   if (playing && motion_) {
-    // The motion's own clock; a slow frame skips frames rather than slowing the motion.
-    play_clock_ += now - last;
-    const double dt = motion_->frame_time > 0 ? motion_->frame_time : 1.0 / 30;
-    if (play_clock_ >= dt) {
-      const int step = static_cast<int>(play_clock_ / dt);
-      play_clock_ -= step * dt;
-      set_motion_frame((frame_ + step) % motion_->num_frames());
-    }
+    // The motion's own clock (a slow frame skips frames rather than slowing it), looping.
+    const std::vector<double>& t = motion_->times;
+    play_time_ += now - last;
+    if (play_time_ > t.back()) play_time_ = t.front();
+    const int f =
+        static_cast<int>(std::upper_bound(t.begin(), t.end(), play_time_) - t.begin()) - 1;
+    if (f != frame_) set_motion_frame(std::max(0, f));
   }
   last = now;
   poll_compute();
@@ -1495,7 +1501,7 @@ void Viewer::frame() {
 }
 
 bool Viewer::screenshot(const std::string& path) {
-  try {
+  return guarded([&] {
     frame();
     Image img;
     img.width = width_;
@@ -1518,11 +1524,7 @@ bool Viewer::screenshot(const std::string& path) {
     j["weights"] = W_.rows() > 0;
     j["error"] = error_;
     write_file_atomic(path + ".json", j.dump(1) + "\n");
-  } catch (const std::exception& ex) {
-    fail(ex.what());
-    return false;
-  }
-  return true;
+  });
 }
 
 }  // namespace bbw::view

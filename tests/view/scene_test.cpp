@@ -163,7 +163,8 @@ TEST(HeavyView, DragComposesOntoAJsonPose) {
 }
 
 // A BVH motion on the skeleton: frame 2 turns bone b by 60 degrees, so its picture differs
-// from frame 0's where b is and not at the left end; the glTF export carries the motion.
+// from frame 0's where b is and not at the left end; the glTF export carries the motion, and
+// played back from the glTF its frame 2 draws the same.
 TEST(HeavyView, MotionFrameMovesTheBones) {
   NEED_XVFB();
   test::TempDir dir;
@@ -177,7 +178,8 @@ TEST(HeavyView, MotionFrameMovesTheBones) {
         "0 0 0 0 0 0 0 0 0\n0 0 0 0 0 0 30 0 0\n0 0 0 0 0 0 60 0 0\n");
   write(dir.file("s.txt"),
         "open example:bar rig.json\ncompute\ncolour shape\npose turn.bvh\nscreenshot f0.png\n"
-        "frame 2\nscreenshot f2.png\nexport-gltf turn.glb\n");
+        "frame 2\nscreenshot f2.png\nexport-gltf turn.glb\n"
+        "reset-pose\npose turn.glb\nframe 2\nscreenshot g2.png\n");
   const ViewRun r = view("--script s.txt --size 1000x600", dir.path());
   ASSERT_EQ(r.code, 0) << r.err;
   const Shot f0 = load(dir.file("f0.png")), f2 = load(dir.file("f2.png"));
@@ -200,6 +202,37 @@ TEST(HeavyView, MotionFrameMovesTheBones) {
                 Eigen::AngleAxisf(c.rotations[2]).angle() < 1.06f;
   }
   EXPECT_TRUE(b_turns);
+  // The exported animation played back (read_gltf_bone_motion) draws frame 2 again.
+  const Shot g2 = load(dir.file("g2.png"));
+  EXPECT_LT(differing(f2, g2), f2.count_shape() / 500);
+}
+
+// 2D depth values layer the shape: the bar's right end dragged over its middle is drawn on
+// top of it, or under it once the middle handle's depth is the larger.
+TEST(HeavyView, DepthValuesLayerAFold) {
+  NEED_XVFB();
+  test::TempDir dir;
+  write(dir.file("s.txt"),
+        "open example:bar\ncompute\ncolour blend\nscreenshot rest.png\n"
+        "depth 2 1\ndrag 2 -213 0\nscreenshot over.png\n"
+        "depth 2 0\ndepth 1 1\nscreenshot under.png\nexport-obj under.obj\n");
+  const ViewRun r = view("--script s.txt --size 1000x600", dir.path());
+  ASSERT_EQ(r.code, 0) << r.err;
+  const Shot rest = load(dir.file("rest.png")), over = load(dir.file("over.png")),
+             under = load(dir.file("under.png"));
+  // The colours of the middle and of the right end, beside their handles at rest.
+  // (A little right of the middle handle and above it, off its dot: inside the overlap.)
+  const int mx = int(std::lround(rest.hx(1))) + 8, my = int(std::lround(rest.hy(1))) - 30;
+  const int rx = int(std::lround(rest.hx(2))) + 8;
+  auto close = [](const unsigned char* p, const unsigned char* q) {
+    return std::abs(p[0] - q[0]) + std::abs(p[1] - q[1]) + std::abs(p[2] - q[2]) < 40;
+  };
+  ASSERT_FALSE(close(rest.at(mx, my), rest.at(rx, my)));
+  EXPECT_NEAR(over.hx(2), rest.hx(1), 1.0);  // the right end lies on the middle
+  EXPECT_TRUE(close(over.at(mx, my), rest.at(rx, my))) << "the right end on top";
+  EXPECT_TRUE(close(under.at(mx, my), rest.at(mx, my))) << "the middle on top";
+  // The export keeps the draw order (triangles back to front).
+  EXPECT_EQ(read_triangle_mesh(dir.file("under.obj")).F.rows(), 800);
 }
 
 }  // namespace
