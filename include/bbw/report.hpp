@@ -34,7 +34,7 @@ struct WeightsReportInput {
 // memory_estimate_bytes, min_weight, max_weight, timings {assemble_s, analyse_s,
 // solve_s, warm_start_s, active_set_s, certify_s, total_s}, and per weight function
 // "per_handle" (or one "coupled" entry for Normalize::constraint): status, iterations,
-// local_iterations, kkt, error_bound (of the returned column; null if none),
+// local_iterations, certificate_steps, kkt, error_bound (of the returned column; null if none),
 // raw_error_bound (of the raw QP solution), at_lower, at_upper, seconds, name (not for
 // coupled). Non-finite numbers are written as null. docs/certificate.md defines the bounds.
 std::string weights_report_json(const WeightsReportInput& in, const BbwOptions& opt,

@@ -57,8 +57,10 @@ def weights(V, T, b, bc, *, handles=None, progress=None, **options):
     is called now and then (at most every 50 ms) and cancels by returning False (the
     result then has status 'cancelled'). The GIL is released while solving.
 
-    Returns a ``WeightsResult``: W, status, ok, kkt (the KKT certificate), handles,
-    report() (the dict ``bbw weights --report`` writes), brief().
+    Returns a ``WeightsResult``: W, status, ok, error_bound (the certified max |W - W*|,
+    None where none could be certified), kkt, handles (per handle: status, iterations,
+    error_bound, raw_error_bound, ...), report() (the dict ``bbw weights --report`` writes,
+    from the same library function), brief().
     Raises InvalidInput for inconsistent sizes, an unconstrained component or bad options.
     """
     (solver,) = _split(options, SOLVER_DEFAULTS)
@@ -107,7 +109,9 @@ def character_weights(parts, handles, *, groups=None, strict=False, progress=Non
     strict: every adaptation raises InvalidInput instead.
 
     Returns a dict: W (per part, (#V_part, G)), adaptations (kind, message: what was
-    changed so the input could be bound), status, ok, kkt, brief, domain, timings.
+    changed so the input could be bound), status, ok, kkt, error_bound (certified, None
+    where none could be), brief, report (the weights report of the solve on the domain,
+    per-handle bounds included), domain, timings.
     """
     if not _bbw.has_character:
         raise Error("this build of bbw has no character path (src/character is missing)")

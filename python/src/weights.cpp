@@ -117,6 +117,7 @@ void bind_weights(py::module_& m) {
       .def_property_readonly("status", [](const HandleReport& h) { return to_string(h.status); })
       .def_readonly("iterations", &HandleReport::iterations)
       .def_readonly("local_iterations", &HandleReport::local_iterations)
+      .def_readonly("certificate_steps", &HandleReport::certificate_steps)
       .def_readonly("kkt", &HandleReport::kkt)
       .def_property_readonly(
           "error_bound", [](const HandleReport& h) { return finite_or_none(h.output_error_bound); },

@@ -51,6 +51,7 @@ std::string weights_report_json(const WeightsReportInput& in, const BbwOptions& 
     json e = {{"status", to_string(h.status)},
               {"iterations", h.iterations},
               {"local_iterations", h.local_iterations},
+              {"certificate_steps", h.certificate_steps},
               {"kkt", h.kkt},
               {"error_bound", finite_or_null(h.output_error_bound)},
               {"raw_error_bound", finite_or_null(h.error_bound)},

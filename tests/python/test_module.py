@@ -91,6 +91,7 @@ def test_circle_equals_cli(tmp_path, data, cli):
     assert r.error_bound == ours["error_bound"] and 0 < r.error_bound < 1
     assert [h.error_bound for h in r.handles] == [h["error_bound"] for h in ours["per_handle"]]
     assert [h.raw_error_bound for h in r.handles] == [h["raw_error_bound"] for h in ours["per_handle"]]
+    assert [h.certificate_steps for h in r.handles] == [h["certificate_steps"] for h in ours["per_handle"]]
     assert r.lambda_min_bound == ours["lambda_min_bound"] > 0
 
 

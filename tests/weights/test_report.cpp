@@ -56,6 +56,7 @@ TEST(WeightsReport, HoldsTheSolveAndItsCertificatePerHandle) {
     EXPECT_EQ(h["name"], s.ex.H.names[q]);
     EXPECT_EQ(h["error_bound"].get<double>(), s.res.handles[q].output_error_bound);
     EXPECT_EQ(h["raw_error_bound"].get<double>(), s.res.handles[q].error_bound);
+    EXPECT_EQ(h["certificate_steps"], s.res.handles[q].certificate_steps);
   }
   EXPECT_TRUE(j["timings"].contains("total_s"));
   EXPECT_FALSE(j.contains("coupled"));
