@@ -39,15 +39,21 @@ struct CharacterOptions {
   // Empty: every weight function is its own group (G = H.num_weights()).
   Eigen::VectorXi groups;
   bool strict = false;  // every adaptation below becomes an InvalidInput naming it
+  // A part no bone reaches whose gap to the bound solid is at most this (model units) is
+  // joined to it by a band of the domain ("bridged_part"); farther parts inherit the
+  // weights of the nearest bound point ("inherited_part"). Negative: 2% of the parts'
+  // bounding-box diagonal; 0: never bridge.
+  double bridge_distance = -1.0;
 };
 
 // One change made to the input so it could be bound, in words a user understands.
 struct Adaptation {
   // One of: "flipped_part", "inconsistent_orientation", "overlapping_parts",
-  // "inherited_part" (no bone reaches it: each vertex takes the weights of the nearest
-  // point of the bound solid), "dropped_component", "joint_clipped", "bone_clipped",
-  // "duplicate_vertices", "degenerate_faces", "duplicate_faces", "open_part",
-  // "nonmanifold_edges", "self_intersection", "loose_vertices" (docs/characters.md).
+  // "bridged_part" (no bone reaches it, its gap is within bridge_distance: joined to the
+  // bound solid), "inherited_part" (no bone reaches it and it is farther: each vertex
+  // takes the weights of the nearest point of the bound solid), "dropped_component",
+  // "joint_clipped", "bone_clipped", "duplicate_vertices", "degenerate_faces", "duplicate_faces",
+  // "open_part", "nonmanifold_edges", "self_intersection", "loose_vertices" (docs/characters.md).
   std::string kind;
   std::string message;  // e.g. "part 'eye_L' (482 vertices) touches no bone: joined ..."
 };

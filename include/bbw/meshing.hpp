@@ -48,6 +48,16 @@ Shape2D mesh_outline(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F, const s
 // By extension: ".svg", ".png", or a planar triangle mesh (OBJ/OFF/PLY/STL).
 Shape2D read_shape_2d(const std::string& path);
 
+// 3D: a band of the domain joining a floating component of the surface to the rest (the
+// character path's bridging of small gaps): the points within `reach` of both the faces
+// `from` and the faces `to` (rows of the surface's F), and the points within `shell` of
+// `from` (which gives an open sheet, e.g. a hair card, a volume), are inside the domain too.
+struct SurfaceBridge {
+  std::vector<int> from, to;
+  double reach = 0.0;
+  double shell = 0.0;
+};
+
 struct MeshingOptions {
   double min_angle = 25.0;    // 2D: smallest triangle angle in degrees (at most ~33)
   double radius_edge = 1.5;   // 3D: TetGen's quality bound q (circumradius / shortest edge)
@@ -67,6 +77,9 @@ struct MeshingOptions {
   // vertex (MeshedDomain::handles, a note). The caller decides what a bone left with no
   // sample means (boundary_conditions refuses it).
   bool clip_handles = false;
+  // 3D: bands joining floating components (see SurfaceBridge); non-empty takes the
+  // winding-number path, whose inside test then keeps the bands too.
+  std::vector<SurfaceBridge> bridges;
   ProgressFn progress;  // optional; returning false cancels (throws Cancelled)
 };
 

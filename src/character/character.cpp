@@ -17,6 +17,7 @@
 #include "bbw/boundary_conditions.hpp"
 #include "bbw/error.hpp"
 #include "meshing/closest_point.hpp"
+#include "meshing/near_faces.hpp"
 #include "meshing/solid.hpp"
 
 namespace bbw {
@@ -653,15 +654,47 @@ CharacterWeights character_weights(const std::vector<SurfacePart>& parts, const 
                        first + (H.num_weights() > 1 ? ", nor does any other handle)" : ")"));
   }
 
-  // 3. The bound solid's surface for the mesher (compacted).
+  // 2b. Floating components near the bound solid (an eye in its socket, a hat just above
+  // the head): their gap to it, and those within the bridge distance are joined to it by a
+  // band of the domain (the points near both); the rest inherit by nearest point.
+  const double bridge = opt.bridge_distance >= 0.0 ? opt.bridge_distance : 0.02 * diag;
+  std::vector<double> gap(static_cast<size_t>(nc), INFINITY);
+  std::vector<char> bridged(static_cast<size_t>(nc), 0);
+  if (bridge > 0.0) {
+    std::vector<int> bound_faces;
+    for (size_t f = 0; f < s.comp_of_face.size(); ++f)
+      if (bound[static_cast<size_t>(s.comp_of_face[f])]) bound_faces.push_back(static_cast<int>(f));
+    const detail::NearFaces near(s.V, s.F, bound_faces, bridge);
+    for (int c = 0; c < nc; ++c) {
+      if (bound[static_cast<size_t>(c)]) continue;
+      double& g = gap[static_cast<size_t>(c)];
+      for (int f : s.comps[static_cast<size_t>(c)].faces) {
+        Vec3 centroid = Vec3::Zero();
+        for (int k = 0; k < 3; ++k) {
+          const Vec3 p = s.V.row(s.F(f, k)).transpose();
+          g = std::min(g, near.distance(p));
+          centroid += p / 3.0;
+        }
+        g = std::min(g, near.distance(centroid));
+      }
+      bridged[static_cast<size_t>(c)] = g <= bridge;
+    }
+  }
+  auto meshed = [&](int c) {
+    return bound[static_cast<size_t>(c)] != 0 || bridged[static_cast<size_t>(c)] != 0;
+  };
+
+  // 3. The bound solid's surface for the mesher (compacted), with the bridged components.
   Eigen::MatrixXd Vm;
   Eigen::MatrixXi Fm;
+  std::vector<int> fm_of_face(s.comp_of_face.size(), -1);  // row of s.F -> row of Fm
   {
     std::vector<int> map(static_cast<size_t>(s.V.rows()), -1);
     std::vector<int> faces;
     int nv = 0;
     for (size_t f = 0; f < s.comp_of_face.size(); ++f)
-      if (bound[static_cast<size_t>(s.comp_of_face[f])]) {
+      if (meshed(s.comp_of_face[f])) {
+        fm_of_face[f] = static_cast<int>(faces.size());
         faces.push_back(static_cast<int>(f));
         for (int k = 0; k < 3; ++k)
           map[static_cast<size_t>(s.F(static_cast<Eigen::Index>(f), k))] = 0;
@@ -702,6 +735,23 @@ CharacterWeights character_weights(const std::vector<SurfacePart>& parts, const 
   const int target = mo.target_elements;
   const double max_volume = mo.max_volume > 0.0 ? mo.max_volume : 1.5 * volume / target;
   const double edge = std::cbrt(6.0 * std::sqrt(2.0) * std::max(max_volume, 1e-300));
+  // The bands: within the gap and half an element of both the part and the bound solid,
+  // and half an element around the part (an open hair card gets a volume).
+  {
+    std::vector<int> to;
+    for (size_t f = 0; f < s.comp_of_face.size(); ++f)
+      if (bound[static_cast<size_t>(s.comp_of_face[f])]) to.push_back(fm_of_face[f]);
+    for (int c = 0; c < nc; ++c) {
+      if (!bridged[static_cast<size_t>(c)]) continue;
+      SurfaceBridge b;
+      for (int f : s.comps[static_cast<size_t>(c)].faces)
+        b.from.push_back(fm_of_face[static_cast<size_t>(f)]);
+      b.to = to;
+      b.reach = gap[static_cast<size_t>(c)] + 0.5 * edge;
+      b.shell = 0.5 * edge;
+      mo.bridges.push_back(std::move(b));
+    }
+  }
   out.timings.domain = since(t_start);
   const auto t_boundary = Clock::now();
   const Clipped clipped = clip_handles(H, solid, Vm, Fm, std::min(edge, 0.02 * diag), diag, ad);
@@ -767,16 +817,34 @@ CharacterWeights character_weights(const std::vector<SurfacePart>& parts, const 
       else
         far[static_cast<size_t>(c)] = std::max(far[static_cast<size_t>(c)], E.distance(v));
     }
+    auto pct = [&](double x) { return fmt(100.0 * x / diag) + "%"; };
     for (int c = 0; c < nc; ++c) {
       if (bound[static_cast<size_t>(c)]) continue;
       const Component& comp = s.comps[static_cast<size_t>(c)];
+      const std::string who = comp.label(parts, s.comps_in_part[static_cast<size_t>(comp.part)]) +
+                              " (" + std::to_string(comp.vertices) + " vertices)";
+      const double g = gap[static_cast<size_t>(c)], d = far[static_cast<size_t>(c)];
+      if (bridged[static_cast<size_t>(c)]) {
+        ad.add("bridged_part",
+               who + " touches no bone: joined to the bound solid across its gap of " + fmt(g) +
+                   " (" + pct(g) + " of the character's size; gaps up to " + fmt(bridge) + ", " +
+                   pct(bridge) + ", are bridged) by a band of the domain within " +
+                   fmt(g + 0.5 * edge) + " of both, and a shell " + fmt(0.5 * edge) +
+                   " thick around it" +
+                   (d > 0.0 ? "; its vertices outside the domain (at most " + fmt(d) +
+                                  " away) take the weights of the nearest point of it"
+                            : std::string()));
+        continue;
+      }
       ad.add("inherited_part",
-             comp.label(parts, s.comps_in_part[static_cast<size_t>(comp.part)]) + " (" +
-                 std::to_string(comp.vertices) +
-                 " vertices) touches no bone and overlaps no part that does: each vertex takes "
-                 "the weights of the nearest point of the bound solid (at most " +
-                 fmt(far[static_cast<size_t>(c)]) + " away, " +
-                 fmt(100.0 * far[static_cast<size_t>(c)] / diag) + "% of the character's size)");
+             who +
+                 " touches no bone and overlaps no part that does, and its gap to the bound "
+                 "solid (" +
+                 (std::isfinite(g) ? fmt(g) + ", " + pct(g) : "more than " + fmt(bridge)) +
+                 " of the character's size) is wider than the bridge distance (" + fmt(bridge) +
+                 "): each vertex takes the weights of the nearest point of the bound solid (at "
+                 "most " +
+                 fmt(d) + " away, " + pct(d) + ")");
     }
     if (stray > 0)
       ad.add("loose_vertices", std::to_string(stray) +

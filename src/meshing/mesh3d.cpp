@@ -15,6 +15,7 @@
 #include "bbw/error.hpp"
 #include "bbw/meshing.hpp"
 #include "copyleft/tetgen/tetgen.hpp"
+#include "meshing/near_faces.hpp"
 #include "meshing/solid.hpp"
 
 namespace bbw {
@@ -278,6 +279,62 @@ void check_domain(Domain& D, const std::vector<Sample>& samples, const std::stri
   }
 }
 
+// The bands of MeshingOptions::bridges as an inside test.
+class Bands {
+ public:
+  Bands(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F,
+        const std::vector<SurfaceBridge>& bridges) {
+    for (const SurfaceBridge& b : bridges) {
+      if (b.from.empty() || b.to.empty() || !(b.reach > 0.0)) continue;
+      Band band;
+      band.reach = b.reach;
+      band.shell = std::max(b.shell, 0.0);
+      band.lo = Vec3::Constant(INFINITY);
+      band.hi = Vec3::Constant(-INFINITY);
+      for (int f : b.from)
+        for (int k = 0; k < 3; ++k) {
+          band.lo = band.lo.cwiseMin(V.row(F(f, k)).transpose());
+          band.hi = band.hi.cwiseMax(V.row(F(f, k)).transpose());
+        }
+      const double pad = std::max(b.reach, band.shell);
+      band.lo.array() -= pad;
+      band.hi.array() += pad;
+      std::vector<int> to;  // only the faces that can be within reach of the box
+      for (int f : b.to) {
+        Vec3 lo = V.row(F(f, 0)).transpose(), hi = lo;
+        for (int k = 1; k < 3; ++k) {
+          lo = lo.cwiseMin(V.row(F(f, k)).transpose());
+          hi = hi.cwiseMax(V.row(F(f, k)).transpose());
+        }
+        if ((hi.array() >= band.lo.array() - b.reach).all() &&
+            (lo.array() <= band.hi.array() + b.reach).all())
+          to.push_back(f);
+      }
+      if (to.empty()) continue;
+      band.from = std::make_unique<detail::NearFaces>(V, F, b.from, pad);
+      band.to = std::make_unique<detail::NearFaces>(V, F, to, b.reach);
+      bands_.push_back(std::move(band));
+    }
+  }
+  bool empty() const { return bands_.empty(); }
+  bool inside(const Vec3& p) const {
+    for (const Band& b : bands_) {
+      if (!(p.array() >= b.lo.array()).all() || !(p.array() <= b.hi.array()).all()) continue;
+      const double d = b.from->distance(p);
+      if (d <= b.shell || (d <= b.reach && b.to->within(p, b.reach))) return true;
+    }
+    return false;
+  }
+
+ private:
+  struct Band {
+    double reach = 0.0, shell = 0.0;
+    Vec3 lo, hi;
+    std::unique_ptr<detail::NearFaces> from, to;
+  };
+  std::vector<Band> bands_;
+};
+
 std::string switch_number(double x) {
   char buf[40];
   std::snprintf(buf, sizeof buf, "%.10g", x);
@@ -447,6 +504,8 @@ MeshedDomain mesh_surface_3d(const Eigen::MatrixXd& V_in, const Eigen::MatrixXi&
                  " tets resolves: its vertices are subsampled at spacing " + fmt(h);
   } else if (opt.force_robust) {
     rep.reason = "the robust path was asked for";
+  } else if (!opt.bridges.empty()) {
+    rep.reason = "floating parts are joined by bands of the domain (winding-number path)";
   } else {
     // Faces: only those of real (non-degenerate) triangles: the surface is clean here.
     Eigen::MatrixXi facets(F.rows() + cage_faces.rows(), 3);
@@ -483,6 +542,7 @@ MeshedDomain mesh_surface_3d(const Eigen::MatrixXd& V_in, const Eigen::MatrixXi&
     // Robust path: mesh the points inside a padded box, keep the tets whose centroid has
     // winding number above 1/2.
     rep.method = "winding-number";
+    const Bands bands(V_in, F, opt.bridges);
     const Vec3 slo = shape_V.colwise().minCoeff().transpose().cwiseMin(lo);
     const Vec3 shi = shape_V.colwise().maxCoeff().transpose().cwiseMax(hi);
     const double pad = 0.05 * (shi - slo).norm() + 2.0 * h;
@@ -542,12 +602,18 @@ MeshedDomain mesh_surface_3d(const Eigen::MatrixXd& V_in, const Eigen::MatrixXi&
       for (size_t i = 0; i < grid.size(); ++i)
         G.row(static_cast<Eigen::Index>(i)) = grid[i].transpose();
       const Eigen::VectorXd gw = shape_wn.evaluate(G);
-      const long nin = (gw.array() > 0.5).count();
+      std::vector<char> in(static_cast<size_t>(G.rows()));
+      long nin = 0;
+      for (Eigen::Index i = 0; i < G.rows(); ++i) {
+        in[static_cast<size_t>(i)] =
+            gw(i) > 0.5 || (!bands.empty() && bands.inside(G.row(i).transpose()));
+        nin += in[static_cast<size_t>(i)];
+      }
       Eigen::MatrixXd filled(cloud.rows() + nin, 3);
       filled.topRows(cloud.rows()) = cloud;
       Eigen::Index at = cloud.rows();
       for (Eigen::Index i = 0; i < G.rows(); ++i)
-        if (gw(i) > 0.5) filled.row(at++) = G.row(i);
+        if (in[static_cast<size_t>(i)]) filled.row(at++) = G.row(i);
       cloud.swap(filled);
     }
     const auto tg = std::chrono::steady_clock::now();
@@ -564,8 +630,17 @@ MeshedDomain mesh_surface_3d(const Eigen::MatrixXd& V_in, const Eigen::MatrixXi&
           (r.V.row(r.T(t, 0)) + r.V.row(r.T(t, 1)) + r.V.row(r.T(t, 2)) + r.V.row(r.T(t, 3))) / 4.0;
     const Eigen::VectorXd w = shape_wn.evaluate(centroids);
     std::vector<int> keep;
+    long banded = 0;
     for (Eigen::Index t = 0; t < r.T.rows(); ++t)
-      if (w(t) > 0.5) keep.push_back(static_cast<int>(t));
+      if (w(t) > 0.5) {
+        keep.push_back(static_cast<int>(t));
+      } else if (!bands.empty() && bands.inside(centroids.row(t).transpose())) {
+        keep.push_back(static_cast<int>(t));
+        ++banded;
+      }
+    if (banded > 0)
+      rep.notes.push_back(std::to_string(banded) +
+                          " tets outside the surface kept in the bands joining floating parts");
     rep.notes.push_back(
         "TetGen " + fmt(std::chrono::duration<double>(tw - tg).count()) + " s for " +
         std::to_string(r.T.rows()) + " tets in the box, winding numbers " +

@@ -137,6 +137,49 @@ TEST(CharacterWeights, FloatingEyeMovesWithTheHeadBone) {
   EXPECT_GT(cw2.W[1].col(0).minCoeff(), 0.9);
 }
 
+TEST(CharacterWeights, NearFloatingPartIsBridgedAFarOneInherits) {
+  // The body's surface at x = 1 is at y = 0.35 * sqrt(1 - (1/1.3)^2) = 0.224: "near" floats
+  // about 0.02 above it (0.7% of the body's size, under the default 2%), "far" 0.28 away.
+  const std::vector<SurfacePart> parts = {body(), sphere("near", {1.0, 0.344, 0.0}, 0.1),
+                                          sphere("far", {-1.0, 0.6, 0.0}, 0.1)};
+  const CharacterWeights cw = bbw::character_weights(parts, two_bones(), small_options());
+  expect_valid(cw, parts, 2);
+  ASSERT_EQ(count_kind(cw, "bridged_part"), 1) << all_messages(cw);
+  ASSERT_EQ(count_kind(cw, "inherited_part"), 1) << all_messages(cw);
+  for (const Adaptation& a : cw.adaptations) {
+    if (a.kind == "bridged_part") {
+      EXPECT_NE(a.message.find("'near'"), std::string::npos) << a.message;
+      EXPECT_NE(a.message.find("gap of 0.0"), std::string::npos) << a.message;
+    }
+    if (a.kind == "inherited_part") {
+      EXPECT_NE(a.message.find("'far'"), std::string::npos) << a.message;
+    }
+  }
+  // The near sphere is part of the domain: tets around its centre, and it moves with the
+  // head bone; the far one with the torso.
+  const Eigen::MatrixXd& DV = cw.domain.domain.V;
+  long around = 0;
+  for (Eigen::Index v = 0; v < DV.rows(); ++v)
+    around += (DV.row(v) - Eigen::RowVector3d(1.0, 0.344, 0.0)).norm() < 0.1;
+  EXPECT_GT(around, 3);
+  EXPECT_GT(cw.W[1].col(1).minCoeff(), 0.9);
+  EXPECT_GT(cw.W[2].col(0).minCoeff(), 0.9);
+  // No bridging: both inherit; strict refuses the bridge.
+  CharacterOptions none = small_options();
+  none.bridge_distance = 0.0;
+  const CharacterWeights cw0 = bbw::character_weights(parts, two_bones(), none);
+  EXPECT_EQ(count_kind(cw0, "bridged_part"), 0);
+  EXPECT_EQ(count_kind(cw0, "inherited_part"), 2);
+  CharacterOptions strict = small_options();
+  strict.strict = true;
+  try {
+    (void)bbw::character_weights({body(), parts[1]}, two_bones(), strict);
+    ADD_FAILURE() << "strict accepted a bridged part";
+  } catch (const bbw::InvalidInput& e) {
+    EXPECT_NE(std::string(e.what()).find("bridged_part"), std::string::npos) << e.what();
+  }
+}
+
 TEST(CharacterWeights, EndJointOutsideTheSkinIsClipped) {
   // libigl's elephant: the trunk's end joint just outside the skin (here 0.2 beyond the
   // tip at x = 1.3).

@@ -1,6 +1,7 @@
 // The shared arm (libigl's tutorial rig) through the character path at the defaults, alone
-// and with the parts of issue 25: a floating sphere no bone touches and a flipped sphere
-// overlapping the elbow. Release only (Heavy): real data, three solves of a few seconds.
+// and with the parts of issue 25: floating spheres no bone touches (one far, inheriting;
+// one near, bridged) and a flipped sphere overlapping the elbow. Release only (Heavy): real data,
+// three solves of a few seconds.
 #include <gtest/gtest.h>
 
 #include <filesystem>
@@ -54,12 +55,26 @@ TEST(HeavyCharacterArm, AloneWithAFloatingSphereAndWithAFlippedOverlappingSphere
   // Embedding is a small part of the whole (issue 25: at most 5%; measured ~3%).
   EXPECT_LT(alone.timings.embed, 0.2 * alone.timings.total);
 
-  // A sphere beyond the hand's tip (x = 0.91), 0.04 away: it moves with the hand (bone 3).
-  const SurfacePart ball = bbw::testchar::sphere("ball", {1.0, -0.2, 0.09}, 0.05);
-  const CharacterWeights floating = bbw::character_weights({arm.part, ball}, arm.H);
+  // A sphere beyond the hand's tip (x = 0.91), 0.14 away, more than the bridge distance
+  // (2% of the arm's 2.0 diagonal): it inherits, moving with the hand (bone 3). A button
+  // 0.01 above the forearm (its skin tops at y = 0.162 at x = 0.334) is bridged to it and
+  // moves with the forearm (bone 2). Both are reported.
+  const SurfacePart ball = bbw::testchar::sphere("ball", {1.1, -0.2, 0.09}, 0.05);
+  const SurfacePart button = bbw::testchar::sphere("button", {0.334, 0.202, 0.019}, 0.03);
+  const CharacterWeights floating = bbw::character_weights({arm.part, ball, button}, arm.H);
   expect_valid(floating);
   EXPECT_TRUE(has(floating, "inherited_part"));
+  EXPECT_TRUE(has(floating, "bridged_part"));
+  for (const bbw::Adaptation& a : floating.adaptations) {
+    if (a.kind == "inherited_part") {
+      EXPECT_NE(a.message.find("'ball'"), std::string::npos);
+    }
+    if (a.kind == "bridged_part") {
+      EXPECT_NE(a.message.find("'button'"), std::string::npos);
+    }
+  }
   EXPECT_GT(floating.W[1].col(3).minCoeff(), 0.9);
+  EXPECT_GT(floating.W[2].col(2).minCoeff(), 0.9);
 
   // A flipped sphere overlapping the elbow (joint 2) and sticking out of the arm: it must
   // not cancel the arm's inside, and it moves with the bones meeting at the elbow.

@@ -176,8 +176,7 @@ TEST(Mesh3dErrors, ClipHandlesLeavesOutsideSamplesOutAndCountsThem) {
     EXPECT_GT(m.handle_samples(1), 0) << robust;
     // The outside piece constrains nothing; the inside one is covered.
     const bbw::BoundaryConditions bc = bbw::boundary_conditions(m.domain.V, m.domain.T, m.handles);
-    for (Eigen::Index i = 0; i < bc.b.size(); ++i)
-      EXPECT_LE(m.domain.V(bc.b(i), 0), 1.0 + 1e-12);
+    for (Eigen::Index i = 0; i < bc.b.size(); ++i) EXPECT_LE(m.domain.V(bc.b(i), 0), 1.0 + 1e-12);
   }
 }
 
