@@ -44,6 +44,7 @@ CharacterWeights bind_character(const std::vector<SurfacePart>& parts, const Han
   co.solve = solve;
   co.groups = groups;
   co.strict = strict;
+  co.bridge_distance = CharacterOptions::kBridgeDefault;  // join parts near the body
   ProgressBar bar;
   if (progress) {
     co.meshing.progress = bar.fn();

@@ -41,9 +41,11 @@ struct CharacterOptions {
   bool strict = false;  // every adaptation below becomes an InvalidInput naming it
   // A part no bone reaches whose gap to the bound solid is at most this (model units) is
   // joined to it by a band of the domain ("bridged_part"); farther parts inherit the
-  // weights of the nearest bound point ("inherited_part"). Negative: 2% of the parts'
-  // bounding-box diagonal; 0: never bridge.
-  double bridge_distance = -1.0;
+  // weights of the nearest bound point ("inherited_part"). 0: never bridge (every such part
+  // inherits); kBridgeDefault (any negative value): 2% of the parts' bounding-box diagonal,
+  // what `bbw rig` uses.
+  static constexpr double kBridgeDefault = -1.0;
+  double bridge_distance = 0.0;
 };
 
 // One change made to the input so it could be bound, in words a user understands.

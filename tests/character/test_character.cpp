@@ -142,7 +142,9 @@ TEST(CharacterWeights, NearFloatingPartIsBridgedAFarOneInherits) {
   // about 0.02 above it (0.7% of the body's size, under the default 2%), "far" 0.28 away.
   const std::vector<SurfacePart> parts = {body(), sphere("near", {1.0, 0.344, 0.0}, 0.1),
                                           sphere("far", {-1.0, 0.6, 0.0}, 0.1)};
-  const CharacterWeights cw = bbw::character_weights(parts, two_bones(), small_options());
+  CharacterOptions bridging = small_options();
+  bridging.bridge_distance = CharacterOptions::kBridgeDefault;
+  const CharacterWeights cw = bbw::character_weights(parts, two_bones(), bridging);
   expect_valid(cw, parts, 2);
   ASSERT_EQ(count_kind(cw, "bridged_part"), 1) << all_messages(cw);
   ASSERT_EQ(count_kind(cw, "inherited_part"), 1) << all_messages(cw);
@@ -164,13 +166,11 @@ TEST(CharacterWeights, NearFloatingPartIsBridgedAFarOneInherits) {
   EXPECT_GT(around, 3);
   EXPECT_GT(cw.W[1].col(1).minCoeff(), 0.9);
   EXPECT_GT(cw.W[2].col(0).minCoeff(), 0.9);
-  // No bridging: both inherit; strict refuses the bridge.
-  CharacterOptions none = small_options();
-  none.bridge_distance = 0.0;
-  const CharacterWeights cw0 = bbw::character_weights(parts, two_bones(), none);
+  // Without bridging (the library's default): both inherit; strict refuses the bridge.
+  const CharacterWeights cw0 = bbw::character_weights(parts, two_bones(), small_options());
   EXPECT_EQ(count_kind(cw0, "bridged_part"), 0);
   EXPECT_EQ(count_kind(cw0, "inherited_part"), 2);
-  CharacterOptions strict = small_options();
+  CharacterOptions strict = bridging;
   strict.strict = true;
   try {
     (void)bbw::character_weights({body(), parts[1]}, two_bones(), strict);

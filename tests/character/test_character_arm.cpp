@@ -61,7 +61,10 @@ TEST(HeavyCharacterArm, AloneWithAFloatingSphereAndWithAFlippedOverlappingSphere
   // moves with the forearm (bone 2). Both are reported.
   const SurfacePart ball = bbw::testchar::sphere("ball", {1.1, -0.2, 0.09}, 0.05);
   const SurfacePart button = bbw::testchar::sphere("button", {0.334, 0.202, 0.019}, 0.03);
-  const CharacterWeights floating = bbw::character_weights({arm.part, ball, button}, arm.H);
+  bbw::CharacterOptions bridging;
+  bridging.bridge_distance = bbw::CharacterOptions::kBridgeDefault;
+  const CharacterWeights floating =
+      bbw::character_weights({arm.part, ball, button}, arm.H, bridging);
   expect_valid(floating);
   EXPECT_TRUE(has(floating, "inherited_part"));
   EXPECT_TRUE(has(floating, "bridged_part"));
