@@ -98,7 +98,15 @@ def mesh_surface_3d(V, F, handles, *, progress=None, **options):
 _with_defaults(mesh_surface_3d, ["V", "F", "handles"], [("progress", None)], MESHING_DEFAULTS)
 
 
-def character_weights(parts, handles, *, groups=None, strict=False, progress=None, **options):
+# CharacterOptions::bridge_distance: the library's default (0: a part no bone reaches
+# inherits), and BRIDGE_DEFAULT (2% of the size: such a part within it is joined to the
+# body's solid), what `bbw rig` and rig() use. None where there is no character path.
+BRIDGE_DISTANCE = getattr(_bbw, "CHARACTER_BRIDGE_DISTANCE", None)
+BRIDGE_DEFAULT = getattr(_bbw, "BRIDGE_DEFAULT", None)
+
+
+def character_weights(parts, handles, *, groups=None, strict=False,
+                      bridge_distance=BRIDGE_DISTANCE, progress=None, **options):
     """Weights at every vertex of every part of a character (include/bbw/character.hpp).
 
     parts: a list of (name, V, F) (or (V, F), or dicts with V, F and name), triangle
@@ -106,7 +114,10 @@ def character_weights(parts, handles, *, groups=None, strict=False, progress=Non
     overlapping. handles: the skeleton (``Handles``). Keywords: the meshing settings
     (``MESHING_DEFAULTS``, e.g. target_elements: the domain resolution) and the solver's
     (``SOLVER_DEFAULTS``). groups: optional (#W,) group of each weight function.
-    strict: every adaptation raises InvalidInput instead.
+    strict: every adaptation raises InvalidInput instead. bridge_distance: a part no bone
+    reaches within this gap (model units) of the bound solid is joined to it
+    ("bridged_part"); farther ones inherit ("inherited_part"); 0 never bridges, BRIDGE_DEFAULT
+    is 2% of the size (as `bbw rig`).
 
     Returns a dict: W (per part, (#V_part, G)), adaptations (kind, message: what was
     changed so the input could be bound), status, ok, kkt, error_bound (certified, None
@@ -116,15 +127,18 @@ def character_weights(parts, handles, *, groups=None, strict=False, progress=Non
     if not _bbw.has_character:
         raise Error("this build of bbw has no character path (src/character is missing)")
     meshing, solver = _split(options, MESHING_DEFAULTS, SOLVER_DEFAULTS)
-    return _bbw._character_weights(parts, handles, groups, strict, progress, meshing, solver)
+    return _bbw._character_weights(parts, handles, groups, strict, float(bridge_distance),
+                                   progress, meshing, solver)
 
 
 _with_defaults(character_weights, ["parts", "handles"],
-               [("groups", None), ("strict", False), ("progress", None)],
+               [("groups", None), ("strict", False), ("bridge_distance", BRIDGE_DISTANCE),
+                ("progress", None)],
                {**MESHING_DEFAULTS, **SOLVER_DEFAULTS})
 
 
-def rig(input, output, *, exclude_joints=(), strict=False, progress=None, **options):
+def rig(input, output, *, exclude_joints=(), strict=False, bridge_distance=BRIDGE_DEFAULT,
+        progress=None, **options):
     """`bbw rig`: a rigged glTF in, the same asset with BBW skin weights out.
 
     Reads ``input`` (.glb / .gltf with a skin; read_gltf_rig), binds every skinned part on
@@ -134,7 +148,8 @@ def rig(input, output, *, exclude_joints=(), strict=False, progress=None, **opti
     4 or 8, weight_bits 8 or 16), the meshing settings (``MESHING_DEFAULTS``) and the
     solver's (``SOLVER_DEFAULTS``). exclude_joints: names or glob patterns of joints that
     must not deform. strict: every adaptation, and a joint that cannot be bound, raises
-    InvalidInput instead. The GIL is released throughout; ``progress(fraction, stage)``
+    InvalidInput instead. bridge_distance: as character_weights', by default BRIDGE_DEFAULT
+    (2% of the size), as `bbw rig`. The GIL is released throughout; ``progress(fraction, stage)``
     returning False raises Cancelled (nothing written).
 
     Returns a dict: output (None when the solve did not certify: nothing written), rig
@@ -150,9 +165,11 @@ def rig(input, output, *, exclude_joints=(), strict=False, progress=None, **opti
     if isinstance(exclude_joints, str):
         exclude_joints = [exclude_joints]
     return _bbw._rig(str(input), str(output), list(exclude_joints), int(writing["influences"]),
-                     int(writing["weight_bits"]), bool(strict), progress, meshing, solver)
+                     int(writing["weight_bits"]), bool(strict), float(bridge_distance), progress,
+                     meshing, solver)
 
 
 _with_defaults(rig, ["input", "output"],
-               [("exclude_joints", ()), ("strict", False), ("progress", None)],
+               [("exclude_joints", ()), ("strict", False), ("bridge_distance", BRIDGE_DEFAULT),
+                ("progress", None)],
                {**RIG_DEFAULTS, **MESHING_DEFAULTS, **SOLVER_DEFAULTS})

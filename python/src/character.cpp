@@ -50,16 +50,22 @@ void bind_character(py::module_& m) {
   using namespace pybind11::literals;
 #ifdef BBW_PY_CHARACTER
   m.attr("has_character") = true;
+  // CharacterOptions::bridge_distance: the library's default, and the value meaning "2% of
+  // the size" (what `bbw rig` uses).
+  m.attr("CHARACTER_BRIDGE_DISTANCE") = CharacterOptions{}.bridge_distance;
+  m.attr("BRIDGE_DEFAULT") = CharacterOptions::kBridgeDefault;
   m.def(
       "_character_weights",
       [](const py::sequence& parts, const Handles& H, const py::object& groups, bool strict,
-         const py::object& progress, const py::dict& meshing_kw, const py::dict& solver_kw) {
+         double bridge_distance, const py::object& progress, const py::dict& meshing_kw,
+         const py::dict& solver_kw) {
         std::vector<SurfacePart> ps;
         for (size_t i = 0; i < parts.size(); ++i) ps.push_back(part_from(parts[i], i));
         CharacterOptions o;
         o.meshing = meshing_options(meshing_kw);
         o.solve = solver_options(solver_kw);
         o.strict = strict;
+        o.bridge_distance = bridge_distance;
         if (!groups.is_none()) o.groups = groups.cast<Eigen::VectorXi>();
         Progress pr(progress);
         o.meshing.progress = pr.fn();
@@ -114,7 +120,8 @@ void bind_character(py::module_& m) {
         d["timings"] = t;
         return d;
       },
-      "parts"_a, "handles"_a, "groups"_a, "strict"_a, "progress"_a, "meshing"_a, "solver"_a);
+      "parts"_a, "handles"_a, "groups"_a, "strict"_a, "bridge_distance"_a, "progress"_a,
+      "meshing"_a, "solver"_a);
 #else
   m.attr("has_character") = false;
 #endif

@@ -271,14 +271,15 @@ Weights are computed in the bind pose, in the space the inverse bind matrices de
       "_rig",
       [](const std::string& input, const std::string& output,
          const std::vector<std::string>& exclude_joints, int influences, int weight_bits,
-         bool strict, const py::object& progress, const py::dict& meshing_kw,
-         const py::dict& solver_kw) {
+         bool strict, double bridge_distance, const py::object& progress,
+         const py::dict& meshing_kw, const py::dict& solver_kw) {
         GltfRigOptions ro;
         ro.exclude_joints = exclude_joints;
         CharacterOptions co;
         co.meshing = meshing_options(meshing_kw);
         co.solve = solver_options(solver_kw);
         co.strict = strict;
+        co.bridge_distance = bridge_distance;
         GltfRigWriteOptions wo;
         wo.influences = influences;
         wo.weight_type = weight_type_from_bits(weight_bits);
@@ -355,7 +356,7 @@ Weights are computed in the bind pose, in the space the inverse bind matrices de
         return d;
       },
       "input"_a, "output"_a, "exclude_joints"_a, "influences"_a, "weight_bits"_a, "strict"_a,
-      "progress"_a, "meshing"_a, "solver"_a);
+      "bridge_distance"_a, "progress"_a, "meshing"_a, "solver"_a);
 #endif
 }
 

@@ -79,5 +79,5 @@ def test_rig_example_script(tmp_path):
                         "--spacing", "0.015", "--elements", "4000", "-o", str(out),
                         "--glb", str(tmp_path / "rigged.glb")], capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
-    assert "converged" in r.stdout and "inherited_part" in r.stdout
+    assert "converged" in r.stdout and "flipped_part" in r.stdout
     assert out.read_bytes()[:4] == b"\x89PNG" and (tmp_path / "rigged.glb").stat().st_size > 0

@@ -42,6 +42,9 @@ def test_defaults_come_from_the_library():
         for k, v in d.items():
             assert sig.parameters[k].default == v, k
     assert sig.parameters["exclude_joints"].default == ()
+    # as `bbw rig`: parts near the body bridged; character_weights: the library's default
+    assert sig.parameters["bridge_distance"].default == bbw.BRIDGE_DEFAULT < 0
+    assert inspect.signature(bbw.character_weights).parameters["bridge_distance"].default == 0
 
 
 def test_rig_the_character(rigged):
@@ -59,7 +62,8 @@ def test_rig_the_character(rigged):
         assert W.min() >= 0 and W.max() <= 1
         np.testing.assert_allclose(W.sum(axis=1), 1, atol=1e-9)
     kinds = {a["kind"] for a in r["adaptations"]}
-    assert {"flipped_part", "open_part", "inherited_part", "joint_clipped"} <= kinds, kinds
+    assert {"flipped_part", "open_part", "joint_clipped"} <= kinds, kinds
+    assert "bridged_part" in kinds, kinds  # the floating hat, as `bbw rig` does
     # The certified bounds: the result's is the largest per-handle one of the report.
     rep = r["report"]
     assert rep["status"] == "converged" and rep["handles"] >= G  # the clipped domain handles
@@ -118,7 +122,7 @@ def test_the_pieces_equal_the_whole(character, rigged, tmp_path):
     rig = bbw.read_gltf_rig(character, exclude_joints=["ro?t"])
     assert "GltfRig" in repr(rig) and rig.handles.num_weights == len(rig.groups)
     cw = bbw.character_weights(rig.surface_parts(), rig.handles, groups=rig.groups,
-                               target_elements=ELEMENTS)
+                               bridge_distance=bbw.BRIDGE_DEFAULT, target_elements=ELEMENTS)
     for a, b in zip(cw["W"], r["W"]):
         np.testing.assert_array_equal(a, b)
     assert cw["error_bound"] == r["error_bound"]
