@@ -24,7 +24,7 @@ struct BoxQpOptions {
   // Certificate steps: where the returned column's bound is above tighten_above, up to this
   // many exact steps from it tighten the bound (docs/certificate.md); the column itself is
   // not changed. 0: none.
-  int tighten_steps = 3;
+  int tighten_steps = 5;
   double tighten_above = 1e-5;
   int threads = 0;  // 0: hardware threads
   // ADMM iterations on all columns at once before the exact active-set phase (one

@@ -335,19 +335,27 @@ HandleReport solve_column(const Problem& P, int j, const Eigen::VectorXd& r,
   // Certificate steps (docs/certificate.md): for any feasible x', |best - x*| <= |best - x'|
   // + B(x'), nearly |best - x*| itself once x' is much closer to x* than best is. x' is an
   // exact step from best on the labels its gradient gives (free inside the box and where the
-  // gradient pulls off a bound: PDAS's next iterate, solved on the whole free set); each
-  // further step starts from the last x'. Only the bound changes: best is returned.
+  // gradient pulls off a bound: PDAS's next iterate, solved on the whole free set); the
+  // further steps are PDAS's from there. Only the bound changes: best is returned.
   if (opt.tighten_steps > 0 && best_bound > opt.tighten_above && std::isfinite(best_bound) &&
       rep.status != SolveStatus::cancelled && rep.status != SolveStatus::numerical_failure) {
     constexpr double u = std::numeric_limits<double>::epsilon() / 2.0;
-    Eigen::VectorXd z = best;
     local = false;
+    gradient_and_rounding(A, best, r, g, rounding);
+    for (int i = 0; i < n; ++i)
+      state[i] = best[i] > 0.0 && best[i] < 1.0 ? kFree
+                 : best[i] <= 0.0               ? (g[i] < 0.0 ? kFree : kLower)
+                                                : (g[i] > 0.0 ? kFree : kUpper);
     for (int step = 0; step < opt.tighten_steps; ++step) {
-      gradient_and_rounding(A, z, r, g, rounding);
-      for (int i = 0; i < n; ++i)
-        state[i] = z[i] > 0.0 && z[i] < 1.0 ? kFree
-                   : z[i] <= 0.0            ? (g[i] < 0.0 ? kFree : kLower)
-                                            : (g[i] > 0.0 ? kFree : kUpper);
+      if (step > 0) {  // PDAS's labels from the last (unclipped) step and its gradient
+        gradient_and_rounding(A, x, r, g, rounding);
+        for (int i = 0; i < n; ++i) {
+          if (state[i] == kFree)
+            state[i] = x[i] < 0.0 ? kLower : x[i] > 1.0 ? kUpper : kFree;
+          else if ((state[i] == kLower && g[i] < 0.0) || (state[i] == kUpper && g[i] > 0.0))
+            state[i] = kFree;
+        }
+      }
       if (!exact_step()) break;
       xc = x.cwiseMax(0.0).cwiseMin(1.0);
       const double bz = error_bound_at(P, j, r, xc, context);
@@ -357,7 +365,6 @@ HandleReport solve_column(const Problem& P, int j, const Eigen::VectorXd& r,
       best_bound = std::min(best_bound, t);
       ++rep.certificate_steps;
       if (bz <= 0.25 * d) break;  // another step could take at most a fifth off
-      z = xc;
     }
   }
   x_out = best;
