@@ -1,10 +1,11 @@
 // `bbw deform`: pose a shape with its weights and handles (LBS or DQS), one pose or a BVH
-// sequence.
+// sequence; or a rigged glTF (`bbw rig`'s output) by its stored influences.
 #include <cctype>
 #include <cstdio>
 #include <string>
 
 #include "bbw/error.hpp"
+#include "bbw/gltf_rig.hpp"
 #include "bbw/io.hpp"
 #include "bbw/mesh.hpp"
 #include "bbw/pose.hpp"
@@ -70,11 +71,51 @@ std::string frame_path(const std::string& pattern, int f, bool& ok) {
 
 int run_deform(const DeformArgs& a) {
   for (const std::string* in : {&a.shape, &a.weights, &a.handles, &a.pose})
-    refuse_overwrite(a.output, *in);
-  // The shape: all vertices of a tet mesh with its boundary faces, or a triangle mesh.
+    if (!in->empty()) refuse_overwrite(a.output, *in);
+  const std::string shape_ext = lower_ext(a.shape);
+  const bool gltf = shape_ext == ".glb" || shape_ext == ".gltf";
+  if (gltf != (a.weights.empty() && a.handles.empty()) || (!gltf && a.handles.empty())) {
+    std::fprintf(stderr,
+                 gltf ? "bbw deform: error: %s: a rigged glTF brings its own weights and "
+                        "joints; give no W or HANDLES\n"
+                      : "bbw deform: error: %s: needs W and HANDLES (only a rigged glTF "
+                        "brings its own)\n",
+                 a.shape.c_str());
+    return kUsage;
+  }
+  // The shape: all vertices of a tet mesh with its boundary faces, a triangle mesh, or a
+  // rigged glTF's skinned parts (one mesh, in the bind pose) with their stored influences.
   Eigen::MatrixXd V;
   Eigen::MatrixXi F;
-  if (is_tet_path(a.shape)) {
+  Eigen::MatrixXd W_rig;
+  Handles H_rig;
+  if (gltf) {
+    const GltfRig rig = read_gltf_rig(a.shape);
+    const Eigen::Index nj = static_cast<Eigen::Index>(rig.joints.size());
+    // The joints as handles: one weight function per joint (JOINTS_n indices), named.
+    H_rig.C.resize(nj, 3);
+    H_rig.P.resize(nj);
+    for (Eigen::Index j = 0; j < nj; ++j) {
+      H_rig.C.row(j) = rig.joints[static_cast<size_t>(j)].head.transpose();
+      H_rig.P(j) = static_cast<int>(j);
+      H_rig.names.push_back(rig.joints[static_cast<size_t>(j)].name);
+    }
+    Eigen::Index nv = 0, nf = 0;
+    for (const GltfPart& p : rig.parts) nv += p.V.rows(), nf += p.F.rows();
+    V.resize(nv, 3);
+    F.resize(nf, 3);
+    W_rig = Eigen::MatrixXd::Zero(nv, nj);
+    nv = nf = 0;
+    for (const GltfPart& p : rig.parts) {
+      V.middleRows(nv, p.V.rows()) = p.V;
+      F.middleRows(nf, p.F.rows()) = p.F.array() + static_cast<int>(nv);
+      for (Eigen::Index v = 0; v < p.V.rows(); ++v)
+        for (Eigen::Index k = 0; k < p.J.cols(); ++k)
+          if (p.J(v, k) >= 0) W_rig(nv + v, p.J(v, k)) += p.W(v, k);
+      nv += p.V.rows();
+      nf += p.F.rows();
+    }
+  } else if (is_tet_path(a.shape)) {
     TetMesh t = read_tet_mesh(a.shape);
     V = std::move(t.V);
     F = boundary_faces(t.T);
@@ -83,13 +124,13 @@ int run_deform(const DeformArgs& a) {
     V = std::move(t.V);
     F = std::move(t.F);
   }
-  const bool planar = !is_tet_path(a.shape) && V.rows() > 0 && is_planar(V);
+  const bool planar = !gltf && !is_tet_path(a.shape) && V.rows() > 0 && is_planar(V);
   const double plane_z = planar ? V(0, 2) : 0.0;
   const int dim = planar ? 2 : 3;
-  const Handles H = handles_for_dim(read_handles(a.handles), dim, plane_z);
-  validate_handles(H, a.handles);
-  const Eigen::MatrixXd W = read_dmat(a.weights);
-  if (W.rows() != V.rows() || W.cols() != H.num_weights())
+  const Handles H = gltf ? H_rig : handles_for_dim(read_handles(a.handles), dim, plane_z);
+  if (!gltf) validate_handles(H, a.handles);
+  const Eigen::MatrixXd W = gltf ? W_rig : read_dmat(a.weights);
+  if (!gltf && (W.rows() != V.rows() || W.cols() != H.num_weights()))
     throw InvalidInput(a.weights + ": weights are " + std::to_string(W.rows()) + " x " +
                        std::to_string(W.cols()) + ", expected " + std::to_string(V.rows()) + " x " +
                        std::to_string(H.num_weights()) + " (#vertices of " + a.shape +
@@ -100,6 +141,10 @@ int run_deform(const DeformArgs& a) {
   std::vector<Pose> poses;
   const std::string ext = lower_ext(a.pose);
   bool sequence = false;
+  if (gltf && ext != ".json")
+    throw InvalidInput(a.pose +
+                       ": a rigged glTF takes a .json pose (one transform per joint, "
+                       "by joint name: docs/pose-files.md)");
   if (ext == ".json") {
     poses.push_back(read_pose(a.pose, H));
   } else if (ext == ".dmat") {

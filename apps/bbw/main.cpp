@@ -237,11 +237,13 @@ int main(int argc, char** argv) {
       "Examples:\n"
       "  bbw deform arm.obj W.dmat arm.tgf --pose bend.json -o posed.obj\n"
       "  bbw deform hand.mesh W.dmat hand.tgf --pose walk.bvh -o posed_%04d.obj\n"
+      "  bbw deform rigged.glb --pose joints.json -o posed.obj   (its stored influences)\n"
       "Pose files: docs/pose-files.md. Reference: docs/cli.md");
-  deform->add_option("SHAPE", dfa.shape, "triangle mesh, or tet mesh (.mesh, .node/.ele)")
+  deform->add_option("SHAPE", dfa.shape,
+                     "triangle mesh, tet mesh (.mesh, .node/.ele), or rigged glTF (.glb/.gltf)")
       ->required();
-  deform->add_option("W", dfa.weights, "weights (.dmat), #vertices x #handles")->required();
-  deform->add_option("HANDLES", dfa.handles, "handles (.tgf or .json)")->required();
+  deform->add_option("W", dfa.weights, "weights (.dmat), #vertices x #handles (not for a .glb)");
+  deform->add_option("HANDLES", dfa.handles, "handles (.tgf or .json) (not for a .glb)");
   deform
       ->add_option("--pose", dfa.pose,
                    "pose file (.json), relative bone rotations (.dmat) or motion (.bvh)")
