@@ -57,8 +57,10 @@ def weights(V, T, b, bc, *, handles=None, progress=None, **options):
     is called now and then (at most every 50 ms) and cancels by returning False (the
     result then has status 'cancelled'). The GIL is released while solving.
 
-    Returns a ``WeightsResult``: W, status, ok, kkt (the KKT certificate), handles,
-    report() (the dict ``bbw weights --report`` writes), brief().
+    Returns a ``WeightsResult``: W, status, ok, error_bound (the certified max |W - W*|,
+    None where none could be certified), kkt, handles (per handle: status, iterations,
+    error_bound, raw_error_bound, ...), report() (the dict ``bbw weights --report`` writes,
+    from the same library function), brief().
     Raises InvalidInput for inconsistent sizes, an unconstrained component or bad options.
     """
     (solver,) = _split(options, SOLVER_DEFAULTS)
@@ -96,7 +98,15 @@ def mesh_surface_3d(V, F, handles, *, progress=None, **options):
 _with_defaults(mesh_surface_3d, ["V", "F", "handles"], [("progress", None)], MESHING_DEFAULTS)
 
 
-def character_weights(parts, handles, *, groups=None, strict=False, progress=None, **options):
+# CharacterOptions::bridge_distance: the library's default (0: a part no bone reaches
+# inherits), and BRIDGE_DEFAULT (2% of the size: such a part within it is joined to the
+# body's solid), what `bbw rig` and rig() use. None where there is no character path.
+BRIDGE_DISTANCE = getattr(_bbw, "CHARACTER_BRIDGE_DISTANCE", None)
+BRIDGE_DEFAULT = getattr(_bbw, "BRIDGE_DEFAULT", None)
+
+
+def character_weights(parts, handles, *, groups=None, strict=False,
+                      bridge_distance=BRIDGE_DISTANCE, progress=None, **options):
     """Weights at every vertex of every part of a character (include/bbw/character.hpp).
 
     parts: a list of (name, V, F) (or (V, F), or dicts with V, F and name), triangle
@@ -104,23 +114,31 @@ def character_weights(parts, handles, *, groups=None, strict=False, progress=Non
     overlapping. handles: the skeleton (``Handles``). Keywords: the meshing settings
     (``MESHING_DEFAULTS``, e.g. target_elements: the domain resolution) and the solver's
     (``SOLVER_DEFAULTS``). groups: optional (#W,) group of each weight function.
-    strict: every adaptation raises InvalidInput instead.
+    strict: every adaptation raises InvalidInput instead. bridge_distance: a part no bone
+    reaches within this gap (model units) of the bound solid is joined to it
+    ("bridged_part"); farther ones inherit ("inherited_part"); 0 never bridges, BRIDGE_DEFAULT
+    is 2% of the size (as `bbw rig`).
 
     Returns a dict: W (per part, (#V_part, G)), adaptations (kind, message: what was
-    changed so the input could be bound), status, ok, kkt, brief, domain, timings.
+    changed so the input could be bound), status, ok, kkt, error_bound (certified, None
+    where none could be), brief, report (the weights report of the solve on the domain,
+    per-handle bounds included), domain, timings.
     """
     if not _bbw.has_character:
         raise Error("this build of bbw has no character path (src/character is missing)")
     meshing, solver = _split(options, MESHING_DEFAULTS, SOLVER_DEFAULTS)
-    return _bbw._character_weights(parts, handles, groups, strict, progress, meshing, solver)
+    return _bbw._character_weights(parts, handles, groups, strict, float(bridge_distance),
+                                   progress, meshing, solver)
 
 
 _with_defaults(character_weights, ["parts", "handles"],
-               [("groups", None), ("strict", False), ("progress", None)],
+               [("groups", None), ("strict", False), ("bridge_distance", BRIDGE_DISTANCE),
+                ("progress", None)],
                {**MESHING_DEFAULTS, **SOLVER_DEFAULTS})
 
 
-def rig(input, output, *, exclude_joints=(), strict=False, progress=None, **options):
+def rig(input, output, *, exclude_joints=(), strict=False, bridge_distance=BRIDGE_DEFAULT,
+        progress=None, **options):
     """`bbw rig`: a rigged glTF in, the same asset with BBW skin weights out.
 
     Reads ``input`` (.glb / .gltf with a skin; read_gltf_rig), binds every skinned part on
@@ -130,7 +148,8 @@ def rig(input, output, *, exclude_joints=(), strict=False, progress=None, **opti
     4 or 8, weight_bits 8 or 16), the meshing settings (``MESHING_DEFAULTS``) and the
     solver's (``SOLVER_DEFAULTS``). exclude_joints: names or glob patterns of joints that
     must not deform. strict: every adaptation, and a joint that cannot be bound, raises
-    InvalidInput instead. The GIL is released throughout; ``progress(fraction, stage)``
+    InvalidInput instead. bridge_distance: as character_weights', by default BRIDGE_DEFAULT
+    (2% of the size), as `bbw rig`. The GIL is released throughout; ``progress(fraction, stage)``
     returning False raises Cancelled (nothing written).
 
     Returns a dict: output (None when the solve did not certify: nothing written), rig
@@ -146,9 +165,11 @@ def rig(input, output, *, exclude_joints=(), strict=False, progress=None, **opti
     if isinstance(exclude_joints, str):
         exclude_joints = [exclude_joints]
     return _bbw._rig(str(input), str(output), list(exclude_joints), int(writing["influences"]),
-                     int(writing["weight_bits"]), bool(strict), progress, meshing, solver)
+                     int(writing["weight_bits"]), bool(strict), float(bridge_distance), progress,
+                     meshing, solver)
 
 
 _with_defaults(rig, ["input", "output"],
-               [("exclude_joints", ()), ("strict", False), ("progress", None)],
+               [("exclude_joints", ()), ("strict", False), ("bridge_distance", BRIDGE_DEFAULT),
+                ("progress", None)],
                {**RIG_DEFAULTS, **MESHING_DEFAULTS, **SOLVER_DEFAULTS})
