@@ -256,6 +256,70 @@ int run_bench_rig(const BenchRigArgs& a) {
                       {"adaptations", cw.adaptations.size()}};
   for (const auto& [name, s] : stages) j[std::string(name) + "_s"] = s;
   j["embed_fraction"] = total > 0 ? t.embed / total : 0.0;
+  if (a.quality && cw.result.ok()) {
+    // The same command on a domain of 4x the elements: |dW| at every input vertex.
+    MeshingOptions fine = a.meshing;
+    if (fine.max_volume > 0.0)
+      fine.max_volume /= 4.0;
+    else
+      fine.target_elements =
+          4 * (fine.target_elements > 0 ? fine.target_elements : default_elements(H.num_weights()));
+    const Clock::time_point tq = Clock::now();
+    const CharacterWeights ref =
+        bind_character(parts, H, groups, fine, a.options, false, a.input, false);
+    const double t_ref = since(tq);
+    double sum = 0.0, sum_vmax = 0.0, worst = -1.0;
+    long count = 0, rows = 0, over = 0;
+    size_t worst_part = 0;
+    Eigen::Index worst_v = 0, worst_g = 0;
+    for (size_t p = 0; p < cw.W.size(); ++p) {
+      const Eigen::MatrixXd D = (cw.W[p] - ref.W[p]).cwiseAbs();
+      sum += D.sum();
+      count += D.size();
+      for (Eigen::Index v = 0; v < D.rows(); ++v) {
+        Eigen::Index g = 0;
+        const double m = D.row(v).maxCoeff(&g);
+        sum_vmax += m;
+        ++rows;
+        over += m > 0.05;
+        if (m > worst) worst = m, worst_part = p, worst_v = v, worst_g = g;
+      }
+    }
+    const Eigen::Vector3d x = parts[worst_part].V.row(worst_v).transpose();
+    std::string func =
+        gltf ? "joint '" +
+                   rig.joints[static_cast<size_t>(rig.group_joint[static_cast<size_t>(worst_g)])]
+                       .name +
+                   "'"
+             : H.describe(static_cast<int>(worst_g));
+    // The nearest joint to the worst vertex (where on the skeleton it is).
+    Eigen::Index nearest = 0;
+    (H.C.rowwise() - x.transpose()).rowwise().squaredNorm().minCoeff(&nearest);
+    const double to_joint = (H.C.row(nearest).transpose() - x).norm();
+    const double mean = count > 0 ? sum / static_cast<double>(count) : 0.0;
+    const double mean_vmax = rows > 0 ? sum_vmax / static_cast<double>(rows) : 0.0;
+    char where[512];
+    std::snprintf(where, sizeof where,
+                  "%s vertex %ld at (%.3g, %.3g, %.3g), weight of %s, %.3g from the joint at "
+                  "(%.3g, %.3g, %.3g)",
+                  parts[worst_part].name.c_str(), static_cast<long>(worst_v), x(0), x(1), x(2),
+                  func.c_str(), to_joint, H.C(nearest, 0), H.C(nearest, 1), H.C(nearest, 2));
+    std::fprintf(stderr,
+                 "bench rig: quality against %ld tets (%.1fx, %.1f s): mean |dW| %.4f, mean "
+                 "per-vertex max %.4f, %.1f%% of the vertices over 0.05, max %.3f at %s\n",
+                 static_cast<long>(ref.domain.domain.T.rows()),
+                 static_cast<double>(ref.domain.domain.T.rows()) /
+                     static_cast<double>(std::max<Eigen::Index>(1, cw.domain.domain.T.rows())),
+                 t_ref, mean, mean_vmax, 100.0 * static_cast<double>(over) / std::max(1L, rows),
+                 worst, where);
+    j["quality"] = {{"reference_elements", ref.domain.domain.T.rows()},
+                    {"reference_s", t_ref},
+                    {"mean_abs_dw", mean},
+                    {"mean_vertex_max_dw", mean_vmax},
+                    {"fraction_over_0_05", static_cast<double>(over) / std::max(1L, rows)},
+                    {"max_dw", worst},
+                    {"max_where", where}};
+  }
   std::printf("%s\n", j.dump().c_str());
   return cw.result.ok() ? kOk : kNotConverged;
 }

@@ -97,6 +97,7 @@ struct BenchRigArgs {
   std::vector<std::string> exclude_joints;
   MeshingOptions meshing;
   BbwOptions options;
+  bool quality = false;  // also solve on a domain of 4x the elements and compare (cmd_rig.cpp)
 };
 int run_bench_rig(const BenchRigArgs& a);
 // `bbw demo --example character` (cmd_rig.cpp): the procedural character rigged and posed.

@@ -348,6 +348,8 @@ int main(int argc, char** argv) {
       ->check(CLI::IsMember({4, 8}))
       ->capture_default_str();
   bench_r->add_option("--exclude-joints", bra.exclude_joints, "glTF: joints with weight 0");
+  bench_r->add_flag("--quality", bra.quality,
+                    "also weigh on a domain of 4x the elements: mean and max |dW| at the vertices");
   add_meshing_options(bench_r, bra.meshing);
   add_solver_options(bench_r, bra.options, br_normalize, br_max_memory);
 
