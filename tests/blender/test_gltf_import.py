@@ -4,9 +4,9 @@ Writes the procedural character (bbw.write_character_gltf, the writer `bbw demo 
 character` uses; coarse: about 14k vertices), rigs it with the CLI (`bbw rig`, BBW_CLI),
 imports the output with bpy.ops.import_scene.gltf (its default +Y-up to +Z-up conversion),
 checks every vertex came in weighted, poses several bones in Blender, evaluates the meshes
-(Armature modifiers), and compares them with `bbw deform` (BBW_CLI) on the same weights
-(those stored in the output glb, dense per joint) and the same pose (Blender's pose-bone
-transforms taken into glTF's frame), within 1e-4 of the model's size. The comparison is in
+(Armature modifiers), and compares them with `bbw deform rigged.glb --pose` (BBW_CLI: the
+glb's stored influences) on the same pose (Blender's pose-bone transforms taken into glTF's
+frame, one per joint by name), within 1e-4 of the model's size. The comparison is in
 glTF's frame: Blender's vertices are taken back with the inverse of the importer's axis
 conversion (x, y, z)_blender = (x, -z, y)_glTF.
 Needs PYTHONPATH to hold the built module (ctest sets it), BBW_CLI."""
@@ -59,19 +59,11 @@ print("character:", rep)
 r = run("rig", src, "-o", out, "--exclude-joints", "root", "--elements", 4000)
 print(r.stderr.strip().splitlines()[-1])
 
-# What bbw wrote: bind-pose parts (glTF frame) and their stored influences, dense per joint.
+# What bbw wrote: bind-pose parts (glTF frame), in the order `bbw deform` concatenates them.
 rig = bbw.read_gltf_rig(out)
 names = [j["name"] for j in rig.joints]
 nj = len(names)
 V = np.vstack([p["V"] for p in rig.parts])
-F = np.vstack([p["F"] + o for p, o in zip(rig.parts, np.cumsum([0] + [len(p["V"]) for p in rig.parts])[:-1])])
-W = np.zeros((len(V), nj))
-row = 0
-for p in rig.parts:
-    for s in range(p["J"].shape[1]):
-        ok = p["J"][:, s] >= 0
-        np.add.at(W, (row + np.flatnonzero(ok), p["J"][ok, s]), p["W"][ok, s])
-    row += len(p["V"])
 size = float(np.linalg.norm(np.ptp(V, axis=0)))
 
 # --- Blender's importer ------------------------------------------------------------------------
@@ -154,17 +146,11 @@ for o in meshes:
 rest_b, posed_b = np.vstack(rest_b), np.vstack(posed_b)
 check(np.abs(posed_b - rest_b).max() > 0.05 * size, "the pose moves the character")
 
-# --- bbw deform on the same weights and pose ----------------------------------------------------
-bbw.write_obj(f"{tmp}/rest.obj", V, F)
-bbw.write_dmat(f"{tmp}/W.dmat", W, True)
-with open(f"{tmp}/joints.tgf", "w") as f:  # every joint a point handle: W's columns
-    for k, c in enumerate(j["head"] for j in rig.joints):
-        f.write(f"{k + 1} {c[0]!r} {c[1]!r} {c[2]!r}\n")
-    f.write("#\n#\n")
+# --- bbw deform on the same glb and pose ---------------------------------------------------------
+# `bbw deform rigged.glb`: the glb's stored influences, one transform per joint by name.
 with open(f"{tmp}/pose.json", "w") as f:
-    json.dump({"handles": [{"handle": j, "matrix": P[:3, :].tolist()} for j, P in enumerate(pose)]}, f)
-run("deform", f"{tmp}/rest.obj", f"{tmp}/W.dmat", f"{tmp}/joints.tgf", "--pose", f"{tmp}/pose.json",
-    "-o", f"{tmp}/posed.obj")
+    json.dump({"handles": [{"handle": n, "matrix": P[:3, :].tolist()} for n, P in zip(names, pose)]}, f)
+run("deform", out, "--pose", f"{tmp}/pose.json", "-o", f"{tmp}/posed.obj")
 U, _ = bbw.read_triangle_mesh(f"{tmp}/posed.obj")
 check(U.shape == V.shape, f"bbw deform posed all {len(V)} vertices")
 
