@@ -110,6 +110,20 @@ Eigen::Matrix4f perspective(double fovy, double aspect, double znear, double zfa
   return P.cast<float>();
 }
 
+// Per-group weights (#V by G) as per-handle weights (#V by #groups): a group's weight goes
+// to its first handle, so rotating that bone moves what the joint moves.
+Eigen::MatrixXd group_to_handles(const Eigen::MatrixXd& Wg, const Eigen::VectorXi& groups) {
+  Eigen::MatrixXd W = Eigen::MatrixXd::Zero(Wg.rows(), groups.size());
+  std::vector<char> seen(static_cast<std::size_t>(Wg.cols()), 0);
+  for (Eigen::Index h = 0; h < groups.size(); ++h) {
+    const int g = groups(h);
+    if (g < 0 || g >= Wg.cols() || seen[static_cast<std::size_t>(g)]) continue;
+    seen[static_cast<std::size_t>(g)] = 1;
+    W.col(h) = Wg.col(g);
+  }
+  return W;
+}
+
 std::string weights_brief(const BbwResult& r) {
   return "bbw weights: " + r.brief_report();
 }
@@ -139,6 +153,8 @@ void Viewer::clear() {
   F_.resize(0, 3);
   domain_ = Domain{};
   surface_ = TriMesh{};
+  rig_parts_.clear();
+  rig_groups_.resize(0);
   shape2d_ = Shape2D{};
   picture_.clear();
   picture_w_ = picture_h_ = 0;
@@ -196,6 +212,69 @@ void Viewer::show_triangles(const TriMesh& m, const std::string& source) {
   }
 }
 
+void Viewer::show_rig(const GltfRig& rig) {
+  kind_ = ShapeKind::surface;
+  dim_ = 3;
+  rig_parts_ = rig.surface_parts();
+  rig_groups_ = rig.groups;
+  Eigen::Index nv = 0, nf = 0;
+  for (const GltfPart& p : rig.parts) nv += p.V.rows(), nf += p.F.rows();
+  surface_.V.resize(nv, 3);
+  surface_.F.resize(nf, 3);
+  const Eigen::Index G = static_cast<Eigen::Index>(rig.group_joint.size());
+  Eigen::MatrixXd Wg = Eigen::MatrixXd::Zero(nv, G);
+  long off_joints = 0, unweighted = 0, stored = 0;
+  nv = nf = 0;
+  for (const GltfPart& p : rig.parts) {
+    surface_.V.middleRows(nv, p.V.rows()) = p.V;
+    surface_.F.middleRows(nf, p.F.rows()) = p.F.array() + static_cast<int>(nv);
+    stored += p.J.cols() > 0;
+    for (Eigen::Index v = 0; v < p.V.rows(); ++v) {
+      bool off = false;
+      for (Eigen::Index k = 0; k < p.J.cols(); ++k) {
+        const int j = p.J(v, k);
+        if (j < 0 || p.W(v, k) <= 0) continue;
+        // A joint that is not bound (its handle outside the skin, excluded): its weight
+        // goes to its nearest bound ancestor, which moves it in the glTF's pose too.
+        int a = j;
+        while (a >= 0 && rig.joints[static_cast<std::size_t>(a)].group < 0)
+          a = rig.joints[static_cast<std::size_t>(a)].parent;
+        off = off || a != j;
+        if (a >= 0) Wg(nv + v, rig.joints[static_cast<std::size_t>(a)].group) += p.W(v, k);
+      }
+      const double sum = Wg.row(nv + v).sum();
+      if (sum > 0)
+        Wg.row(nv + v) /= sum;
+      else
+        ++unweighted;
+      off_joints += off;
+    }
+    nv += p.V.rows();
+    nf += p.F.rows();
+  }
+  set_display(surface_.V, surface_.F);
+  H_ = rig.handles;
+  for (const std::string& n : rig.notes) messages_.push_back(n);
+  if (stored == 0) {
+    messages_.push_back("the file stores no influences: compute the weights");
+    return;
+  }
+  if (off_joints > 0)
+    messages_.push_back(std::to_string(off_joints) +
+                        " vertices have weight on joints that are not bound: moved to their "
+                        "nearest bound ancestor");
+  if (unweighted > 0) {
+    messages_.push_back(std::to_string(unweighted) +
+                        " vertices have no weight on a bound joint: compute the weights");
+    return;
+  }
+  set_weights(group_to_handles(Wg, rig_groups_));
+  weights_path_ = rig.path;
+  messages_.push_back(
+      "weights: the file's stored influences (Compute recomputes them as "
+      "bbw rig does)");
+}
+
 bool Viewer::open(const std::string& shape, const std::string& handles,
                   const std::string& weights) {
   if (lower_ext(shape) == ".json" && handles.empty() && weights.empty() && is_scene_file(shape))
@@ -231,9 +310,11 @@ bool Viewer::open(const std::string& shape, const std::string& handles,
       show_domain(d.domain);
     } else if (is_tri_ext(e)) {
       show_triangles(read_triangle_mesh(shape), shape);
+    } else if (e == ".glb" || e == ".gltf") {
+      show_rig(read_gltf_rig(shape));
     } else {
       throw Error(shape + ": unknown shape format '" + e +
-                  "' (expected .obj .off .ply .stl .mesh .node .ele .svg .png)");
+                  "' (expected .obj .off .ply .stl .mesh .node .ele .svg .png .glb .gltf)");
     }
     shape_path_ = shape;
   } catch (const std::exception& ex) {
@@ -273,7 +354,8 @@ bool Viewer::open_any(const std::string& path) {
     }
     return load_pose(path);
   }
-  if (e == ".bvh" || e == ".glb" || e == ".gltf") return load_motion(path);
+  // A glTF is a motion for the bones open, else a rigged shape.
+  if (e == ".bvh" || ((e == ".glb" || e == ".gltf") && H_.BE.rows() > 0)) return load_motion(path);
   return open(path);
 }
 
@@ -622,7 +704,11 @@ void Viewer::start_compute() {
   const Shape2D shape = shape2d_;
   const Handles H = H_;
   const std::string source = shape_path_;
-  worker_ = std::thread([this, kind, domain, surface, shape, H, source]() {
+  const std::vector<SurfacePart> rig_parts = rig_parts_;
+  // The joints' groups, while the handles are still the file's.
+  const Eigen::VectorXi groups =
+      rig_groups_.size() == H_.num_weights() ? rig_groups_ : Eigen::VectorXi();
+  worker_ = std::thread([this, kind, domain, surface, shape, H, source, rig_parts, groups]() {
     ComputeResult r;
     const ProgressFn progress = [this](double f, const char* stage) {
       progress_ = f;
@@ -650,6 +736,24 @@ void Viewer::start_compute() {
         const BoundaryConditions bc = boundary_conditions(domain.V, domain.T, H);
         res = bbw(domain.V, domain.T, bc.b, bc.bc, opt);
         r.W = res.W;
+      } else if (kind == ShapeKind::surface && !rig_parts.empty()) {
+        // A rigged glTF: its parts and joint groups, as `bbw rig` binds them.
+        CharacterOptions co;
+        co.meshing = mo;
+        co.solve = opt;
+        co.groups = groups;
+        co.bridge_distance = CharacterOptions::kBridgeDefault;
+        CharacterWeights cw = character_weights(rig_parts, H, co);
+        r.messages.push_back(brief(cw.domain.report, 3));
+        for (const Adaptation& x : cw.adaptations)
+          r.messages.push_back("adapted (" + x.kind + "): " + x.message);
+        res = std::move(cw.result);
+        Eigen::Index nv = 0;
+        for (const Eigen::MatrixXd& Wp : cw.W) nv += Wp.rows();
+        Eigen::MatrixXd Wg(nv, cw.W.empty() ? 0 : cw.W[0].cols());
+        nv = 0;
+        for (const Eigen::MatrixXd& Wp : cw.W) Wg.middleRows(nv, Wp.rows()) = Wp, nv += Wp.rows();
+        r.W = groups.size() > 0 ? group_to_handles(Wg, groups) : Wg;
       } else if (kind == ShapeKind::surface) {
         // The character path, as `bbw weights SURFACE HANDLES`: adapted where it must be,
         // each adaptation reported.
@@ -721,6 +825,7 @@ void Viewer::poll_compute() {
     return;
   }
   set_weights(r.W);
+  weights_path_.clear();
   if (colour == ColourMode::plain && kind_ != ShapeKind::picture) colour = ColourMode::blend;
 }
 

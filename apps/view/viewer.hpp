@@ -13,6 +13,8 @@
 #include <thread>
 #include <vector>
 
+#include "bbw/character.hpp"
+#include "bbw/gltf_rig.hpp"
 #include "bbw/handles.hpp"
 #include "bbw/mesh.hpp"
 #include "bbw/meshing.hpp"
@@ -174,6 +176,9 @@ class Viewer {
   // mesh (planar: a 2D domain in its plane; else a surface, computed by the character path).
   void show_domain(const Domain& d);
   void show_triangles(const TriMesh& m, const std::string& source);
+  // A rigged glTF: its skinned parts as one surface in the bind pose, its joints' handles
+  // (GltfRig::handles) and its stored influences as the weights.
+  void show_rig(const GltfRig& rig);
   void set_weights(const Eigen::MatrixXd& W);
   void update_colours();
   void handles_changed();  // handle edits: the weights no longer match
@@ -223,11 +228,15 @@ class Viewer {
   std::string shape_path_, handles_path_, weights_path_;
   int dim_ = 2;
   double plane_z_ = 0.0;
-  bool y_down_ = false;                // pictures and SVGs: image coordinates
-  Eigen::MatrixXd V_;                  // display vertices, #V by 3 (2D: z = 0)
-  Eigen::MatrixXi F_;                  // display triangles
-  Domain domain_;                      // kind_ == domain: the domain as read
-  TriMesh surface_;                    // kind_ == surface
+  bool y_down_ = false;  // pictures and SVGs: image coordinates
+  Eigen::MatrixXd V_;    // display vertices, #V by 3 (2D: z = 0)
+  Eigen::MatrixXi F_;    // display triangles
+  Domain domain_;        // kind_ == domain: the domain as read
+  TriMesh surface_;      // kind_ == surface
+  // A rigged glTF's parts (surface_ is their union) and the group of each handle (the
+  // joint's weight function, GltfRig::groups); empty for other shapes.
+  std::vector<SurfacePart> rig_parts_;
+  Eigen::VectorXi rig_groups_;
   Shape2D shape2d_;                    // picture / outline
   std::vector<std::uint8_t> picture_;  // RGBA
   int picture_w_ = 0, picture_h_ = 0;
