@@ -22,22 +22,23 @@ int handle_named(const Handles& H, const std::string& name) {
   return -1;
 }
 
-TEST(HeavyView, RiggedGltfOpensWithItsWeightsAndBonesPoseIt) {
-  NEED_XVFB();
+// Opens the character, computes the weights when asked, rotates the left upper arm up.
+void open_rotate_and_check(bool compute, double spacing) {
   test::TempDir dir;
-  write_character_gltf(dir.file("rigged.glb"), make_character(0.03));
+  write_character_gltf(dir.file("rigged.glb"), make_character(spacing));
   const GltfRig rig = read_gltf_rig(dir.file("rigged.glb"));
   const int arm = handle_named(rig.handles, "LeftArm -> LeftForeArm");
   const int hips = handle_named(rig.handles, "Spine -> Spine1");
   ASSERT_GE(arm, 0);
   ASSERT_GE(hips, 0);
-  write(dir.file("s.txt"), "open rigged.glb\nscreenshot rest.png\nrotate " + std::to_string(arm) +
+  write(dir.file("s.txt"), std::string("open rigged.glb\n") + (compute ? "compute\n" : "") +
+                               "screenshot rest.png\nrotate " + std::to_string(arm) +
                                " 0 -150\nscreenshot posed.png\n");
   const ViewRun r = view("--script s.txt --size 1000x700", dir.file(""));
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_EQ(r.err.find("error"), std::string::npos) << r.err;
   const Shot a = load(dir.file("rest.png")), b = load(dir.file("posed.png"));
-  keep(dir.file("posed.png"), "rigged-gltf-posed.png");
+  if (!compute) keep(dir.file("posed.png"), "rigged-gltf-posed.png");
   EXPECT_GT(a.count_shape(), 20000);
   ASSERT_EQ(a.meta["handles"].size(), rig.handles.names.size());
   // The rotation changed the picture, on the left arm's side of the body only.
@@ -71,6 +72,18 @@ TEST(HeavyView, RiggedGltfOpensWithItsWeightsAndBonesPoseIt) {
     else
       EXPECT_EQ(filled(b, x, y), filled(a, x, y)) << side;
   }
+}
+
+TEST(HeavyView, RiggedGltfOpensWithItsWeightsAndBonesPoseIt) {
+  NEED_XVFB();
+  open_rotate_and_check(false, 0.03);
+}
+
+// Compute binds it as `bbw rig` does (its joint groups, character_weights); the bone then
+// moves the recomputed weights' surface.
+TEST(HeavyView, RiggedGltfComputeRebindsIt) {
+  NEED_XVFB();
+  open_rotate_and_check(true, 0.02);
 }
 
 }  // namespace
