@@ -1,7 +1,7 @@
 // Convex QPs with box constraints sharing one Hessian: the numerical core of BBW.
 //   for each column r of R:  minimise 1/2 x^T A x - r^T x  subject to 0 <= x <= 1
 // A is sparse symmetric positive definite (#n by #n); columns are independent, solved in
-// parallel, each certified by its KKT residual.
+// parallel, each with a certified bound on its error (and its KKT residual).
 #pragma once
 
 #include <Eigen/Core>

@@ -1,6 +1,7 @@
 // Bounded biharmonic weights (Jacobson et al. 2011): per handle j
 //   minimise 1/2 w_j^T Q w_j   subject to  w_j(b) = bc(:,j),  0 <= w_j <= 1,
-// with Q = L M^-1 L, solved exactly and certified by the KKT conditions.
+// with Q = L M^-1 L, each handle with a certified bound on its weight error
+// (docs/certificate.md).
 #pragma once
 
 #include <Eigen/Core>
