@@ -138,7 +138,10 @@ int run_rig(const RigArgs& a) {
                t_read, t.domain, t.boundary, t.solve, t.embed, t_write, total);
   if (!a.report.empty()) {
     const Domain& D = cw.domain.domain;
-    nlohmann::json j = report_json(D.V, D.T, cw.domain.handles, cw.bc, a.options, res);
+    std::vector<std::string> names;  // one weight function per joint group
+    for (int q : rig.group_joint) names.push_back(rig.joints[q].name);
+    nlohmann::json j =
+        report_json(D.V, D.T, cw.domain.handles, cw.bc, a.options, res, std::move(names));
     j["input"] = a.input;
     j["output"] = res.ok() ? a.output : "";
     j["meshing"] = meshing_json(cw.domain.report);

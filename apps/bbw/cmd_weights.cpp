@@ -19,13 +19,14 @@ namespace bbw::cli {
 // The library's report (include/bbw/report.hpp), as JSON the commands extend.
 nlohmann::json report_json(const Eigen::MatrixXd& V, const Eigen::MatrixXi& T, const Handles& H,
                            const BoundaryConditions& bc, const BbwOptions& opt,
-                           const BbwResult& res) {
+                           const BbwResult& res, std::vector<std::string> names) {
   WeightsReportInput in;
   in.dim = V.cols();
   in.vertices = V.rows();
   in.elements = T.rows();
   in.constrained_vertices = bc.b.size();
   in.handles = &H;
+  in.names = std::move(names);
   return nlohmann::json::parse(weights_report_json(in, opt, res, -1));
 }
 
@@ -76,6 +77,7 @@ static int run_weights_character(const WeightsArgs& a) {
   co.meshing = a.meshing;
   co.solve = a.options;
   co.strict = a.strict;
+  co.bridge_distance = CharacterOptions::kBridgeDefault;  // as bbw rig: join parts near the body
   CharacterWeights cw;
   {
     ProgressBar bar;

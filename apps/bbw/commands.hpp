@@ -28,9 +28,10 @@ int run_weights(const WeightsArgs& a);
 // bar on a terminal, and the JSON report of a solve (sizes, statuses, KKT, timings).
 BbwResult solve_with_progress(const Eigen::MatrixXd& V, const Eigen::MatrixXi& T,
                               const BoundaryConditions& bc, BbwOptions opt);
+// names: one per weight function where those are not the handles (a glTF joint's group).
 nlohmann::json report_json(const Eigen::MatrixXd& V, const Eigen::MatrixXi& T, const Handles& H,
                            const BoundaryConditions& bc, const BbwOptions& opt,
-                           const BbwResult& res);
+                           const BbwResult& res, std::vector<std::string> names = {});
 
 // `bbw mesh SHAPE HANDLES -o domain.mesh|.obj`
 struct MeshArgs {

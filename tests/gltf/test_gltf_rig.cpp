@@ -458,4 +458,11 @@ TEST(HeavyGltfRig, RigCommandOnTheCharacter) {
   const nlohmann::json rep = nlohmann::json::parse(f);
   EXPECT_FALSE(rep["adaptations"].empty());
   EXPECT_EQ(rep["joints"].size(), back.joints.size());
+  // Each weight function's entry is named by its joint (a joint's group, not a segment).
+  GltfRigOptions as_run;
+  as_run.exclude_joints = {"root"};
+  const GltfRig in = read_gltf_rig(dir / "c.glb", as_run);
+  ASSERT_EQ(rep["per_handle"].size(), in.group_joint.size());
+  for (size_t q = 0; q < in.group_joint.size(); ++q)
+    EXPECT_EQ(rep["per_handle"][q]["name"], in.joints[in.group_joint[q]].name) << q;
 }
