@@ -117,6 +117,8 @@ class Job:
         try:
             r = _bbw.character_weights(self.parts, self.handles,
                                        target_elements=self.resolution,
+                                       # parts near the body joined, as `bbw rig` does
+                                       bridge_distance=_bbw.BRIDGE_DEFAULT,
                                        **{ACCURACY_KEY: self.accuracy},
                                        progress=self._progress)
             if not r["ok"]:

@@ -167,8 +167,8 @@ report = json.loads(s.last_report)
 print("bbw report:", report["brief"])
 kinds = {a.split(":")[0] for a in report["adaptations"]}
 print("adaptations:", sorted(kinds))
-check({"inherited_part", "flipped_part", "open_part"} <= kinds,
-      "the floating, flipped and open parts are reported")
+check({"bridged_part", "flipped_part", "open_part"} <= kinds,
+      "the floating (hair cards, bridged as bbw rig does), flipped and open parts are reported")
 Ws = []
 for o in parts:
     W = weights_of(o, deform_names)
