@@ -88,16 +88,6 @@ nlohmann::json joints_json(const GltfRig& rig) {
   return js;
 }
 
-// --strict: a joint the mapping left unbound (not excluded) is refused like an adaptation.
-void refuse_unbound(const GltfRig& rig, bool strict) {
-  if (!strict) return;
-  for (const GltfJoint& j : rig.joints)
-    if (j.binding == GltfJoint::Binding::unbound)
-      throw InvalidInput(rig.path + ": joint '" + j.name +
-                         "' could not be bound (--strict; without it the joint gets weight 0): " +
-                         (rig.notes.empty() ? std::string() : rig.notes.front()));
-}
-
 }  // namespace
 
 int run_rig(const RigArgs& a) {
@@ -108,9 +98,9 @@ int run_rig(const RigArgs& a) {
   const Clock::time_point t0 = Clock::now();
   GltfRigOptions ro;
   ro.exclude_joints = a.exclude_joints;
+  ro.strict = a.strict;
   const GltfRig rig = read_gltf_rig(a.input, ro);
   const double t_read = since(t0);
-  refuse_unbound(rig, a.strict);
   long nv = 0;
   for (const GltfPart& p : rig.parts) nv += p.V.rows();
   std::fprintf(stderr, "bbw rig: %s: %zu parts, %ld vertices, %zu joints, %zu weight functions\n",

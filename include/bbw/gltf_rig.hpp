@@ -43,6 +43,9 @@ struct GltfRigOptions {
   // '*' and '?' (e.g. "IK_*", "*_end"). Each entry must match some joint (else
   // InvalidInput naming it), so a typo is not silently ignored.
   std::vector<std::string> exclude_joints;
+  // A joint the mapping cannot bind (Binding::unbound, which otherwise gets weight 0) is
+  // an InvalidInput naming it and why.
+  bool strict = false;
 };
 
 struct GltfJoint {

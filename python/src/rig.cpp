@@ -292,15 +292,8 @@ Weights are computed in the bind pose, in the space the inverse bind matrices de
         GltfRigWriteReport wr;
         try {
           py::gil_scoped_release nogil;
+          ro.strict = strict;  // as `bbw rig --strict`: an unbound joint is refused too
           rig = read_gltf_rig(input, ro);
-          // As `bbw rig --strict`: a joint the mapping could not bind is refused too.
-          if (strict)
-            for (const GltfJoint& j : rig.joints)
-              if (j.binding == GltfJoint::Binding::unbound)
-                throw InvalidInput(rig.path + ": joint '" + j.name +
-                                   "' could not be bound (strict; without it the joint gets "
-                                   "weight 0): " +
-                                   (rig.notes.empty() ? std::string() : rig.notes.front()));
           co.groups = rig.groups;
           try {
             cw = character_weights(rig.surface_parts(), rig.handles, co);

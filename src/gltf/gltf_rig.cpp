@@ -502,6 +502,13 @@ GltfRig read_gltf_rig(const std::string& path, const GltfRigOptions& opt) {
     }
   }
 
+  if (opt.strict)
+    for (const GltfJoint& jt : rig.joints)
+      if (jt.binding == GltfJoint::Binding::unbound)
+        bad("joint '" + jt.name +
+            "' could not be bound (strict; without it the joint gets weight 0): " +
+            (rig.notes.empty() ? std::string() : rig.notes.front()));
+
   // Groups in joint order; Handles: points first, then bones.
   for (int j = 0; j < nj; ++j) {
     GltfJoint& jt = rig.joints[j];

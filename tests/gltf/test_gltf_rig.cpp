@@ -218,6 +218,17 @@ TEST(GltfRig, ReadsPartsJointsAndTheMapping) {
   std::string notes;
   for (const auto& n : rig.notes) notes += n + "\n";
   EXPECT_NE(notes.find("HeadTop_End"), std::string::npos) << notes;
+  // Strict: an unbound joint is an error naming the file and the joint.
+  GltfRigOptions strict;
+  strict.strict = true;
+  try {
+    (void)read_gltf_rig(dir / "c.glb", strict);
+    ADD_FAILURE() << "strict accepted unbound joints";
+  } catch (const InvalidInput& e) {
+    const std::string m = e.what();
+    EXPECT_NE(m.find("c.glb"), std::string::npos) << m;
+    EXPECT_NE(m.find("could not be bound"), std::string::npos) << m;
+  }
 }
 
 TEST(GltfRig, ExcludedJointsGetNoWeightAndPatternsMustMatch) {
