@@ -239,8 +239,9 @@ int main(int argc, char** argv) {
       "  bbw deform hand.mesh W.dmat hand.tgf --pose walk.bvh -o posed_%04d.obj\n"
       "  bbw deform rigged.glb --pose joints.json -o posed.obj   (its stored influences)\n"
       "Pose files: docs/pose-files.md. Reference: docs/cli.md");
-  deform->add_option("SHAPE", dfa.shape,
-                     "triangle mesh, tet mesh (.mesh, .node/.ele), or rigged glTF (.glb/.gltf)")
+  deform
+      ->add_option("SHAPE", dfa.shape,
+                   "triangle mesh, tet mesh (.mesh, .node/.ele), or rigged glTF (.glb/.gltf)")
       ->required();
   deform->add_option("W", dfa.weights, "weights (.dmat), #vertices x #handles (not for a .glb)");
   deform->add_option("HANDLES", dfa.handles, "handles (.tgf or .json) (not for a .glb)");
