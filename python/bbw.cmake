@@ -71,13 +71,36 @@ add_custom_command(
           ${BBW_ADDON_ZIP} --format=zip bbw_blender
   DEPENDS _bbw ${BBW_ADDON_FILES} ${BBW_PY_DIR}/bbw/__init__.py
   COMMENT "Packing the Blender add-on ${BBW_ADDON_ZIP}")
-add_custom_target(bbw_blender_zip ALL DEPENDS ${BBW_ADDON_ZIP})
+# The same add-on as a Blender 4.2+ extension: blender_manifest.toml at the zip's root,
+# next to __init__.py (no enclosing folder), the module in bbw/.
+set(BBW_EXTENSION_STAGE ${CMAKE_BINARY_DIR}/blender-extension)
+set(BBW_EXTENSION_ZIP ${CMAKE_BINARY_DIR}/bbw_blender_extension.zip)
+set(BBW_MANIFEST ${CMAKE_CURRENT_SOURCE_DIR}/blender/bbw_blender/blender_manifest.toml)
+set(_bbw_ext_names)
+foreach(f ${BBW_ADDON_FILES})
+  get_filename_component(n ${f} NAME)
+  list(APPEND _bbw_ext_names ${n})
+endforeach()
+add_custom_command(
+  OUTPUT ${BBW_EXTENSION_ZIP}
+  COMMAND ${CMAKE_COMMAND} -E rm -rf ${BBW_EXTENSION_STAGE}
+  COMMAND ${CMAKE_COMMAND} -E make_directory ${BBW_EXTENSION_STAGE}/bbw
+  COMMAND ${CMAKE_COMMAND} -E copy ${BBW_ADDON_FILES} ${BBW_MANIFEST} ${BBW_EXTENSION_STAGE}/
+  COMMAND ${CMAKE_COMMAND} -E copy $<TARGET_FILE:_bbw> ${BBW_PY_DIR}/bbw/__init__.py
+          ${BBW_EXTENSION_STAGE}/bbw/
+  COMMAND ${CMAKE_COMMAND} -E rm -f ${BBW_EXTENSION_ZIP}
+  COMMAND ${CMAKE_COMMAND} -E chdir ${BBW_EXTENSION_STAGE} ${CMAKE_COMMAND} -E tar cf
+          ${BBW_EXTENSION_ZIP} --format=zip blender_manifest.toml ${_bbw_ext_names} bbw
+  DEPENDS _bbw ${BBW_ADDON_FILES} ${BBW_MANIFEST} ${BBW_PY_DIR}/bbw/__init__.py
+  COMMENT "Packing the Blender extension ${BBW_EXTENSION_ZIP}")
+add_custom_target(bbw_blender_zip ALL DEPENDS ${BBW_ADDON_ZIP} ${BBW_EXTENSION_ZIP})
 endif()
 
 if(BBW_BUILD_TESTS)
   set(BBW_PY_TEST_ENV
       "PYTHONPATH=${BBW_PY_DIR}" "BBW_CLI=$<TARGET_FILE:bbw>"
-      "BBW_SHARED_DATA=${CMAKE_CURRENT_SOURCE_DIR}/../shared/data" "PYTHONDONTWRITEBYTECODE=1")
+      "BBW_SHARED_DATA=${CMAKE_CURRENT_SOURCE_DIR}/../shared/data" "PYTHONDONTWRITEBYTECODE=1"
+      "BBW_ADDON_ZIP=${BBW_ADDON_ZIP}" "BBW_EXTENSION_ZIP=${BBW_EXTENSION_ZIP}")
   # -p no:cacheprovider: nothing written into the source tree.
   add_test(NAME Python.module
            COMMAND ${Python3_EXECUTABLE} -m pytest -q -p no:cacheprovider

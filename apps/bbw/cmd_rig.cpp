@@ -44,7 +44,6 @@ CharacterWeights bind_character(const std::vector<SurfacePart>& parts, const Han
   co.solve = solve;
   co.groups = groups;
   co.strict = strict;
-  co.bridge_distance = CharacterOptions::kBridgeDefault;  // join parts near the body
   ProgressBar bar;
   if (progress) {
     co.meshing.progress = bar.fn();
@@ -98,7 +97,6 @@ int run_rig(const RigArgs& a) {
   const Clock::time_point t0 = Clock::now();
   GltfRigOptions ro;
   ro.exclude_joints = a.exclude_joints;
-  ro.strict = a.strict;
   const GltfRig rig = read_gltf_rig(a.input, ro);
   const double t_read = since(t0);
   long nv = 0;

@@ -77,7 +77,6 @@ static int run_weights_character(const WeightsArgs& a) {
   co.meshing = a.meshing;
   co.solve = a.options;
   co.strict = a.strict;
-  co.bridge_distance = CharacterOptions::kBridgeDefault;  // as bbw rig: join parts near the body
   CharacterWeights cw;
   {
     ProgressBar bar;

@@ -742,7 +742,6 @@ void Viewer::start_compute() {
         co.meshing = mo;
         co.solve = opt;
         co.groups = groups;
-        co.bridge_distance = CharacterOptions::kBridgeDefault;
         CharacterWeights cw = character_weights(rig_parts, H, co);
         r.messages.push_back(brief(cw.domain.report, 3));
         for (const Adaptation& x : cw.adaptations)

@@ -26,24 +26,56 @@ else:
 import bpy
 
 
+def _props(default_accuracy):
+    """The binding's options: the operator's (its redo panel) and the scene's (the sidebar:
+    what the next binding starts from). Defaults are the library's."""
+    return {
+        "resolution": bpy.props.IntProperty(
+            name="Domain resolution",
+            description="Tetrahedra of the solid the weights are solved on (0: the library's "
+            "default, 2,500 per bone, 10,000 to 50,000); more resolves thin parts and close "
+            "fingers better, and takes longer",
+            default=0, min=0, soft_max=400000),
+        "influences": bpy.props.IntProperty(
+            name="Influences per vertex",
+            description="Bones kept per vertex (continuous top-k truncation, renormalised; 0: "
+            "every non-zero weight)",
+            default=4, min=0, soft_max=8),
+        "accuracy": bpy.props.FloatProperty(
+            name="Accuracy",
+            description="What the solver certifies: the bound on the weights' error (the "
+            "library's accuracy; with an older library, its KKT tolerance tol)",
+            default=default_accuracy, min=0.0, max=1e-1, precision=10),
+        "exclude": bpy.props.StringProperty(
+            name="Leave out bones",
+            description="Bones that get no weights: names or patterns (* and ?), separated by "
+            "commas or spaces, e.g. root, IK_*, *_pole. Bones with Deform off get none anyway",
+            default=""),
+        "selected_only": bpy.props.BoolProperty(
+            name="Selected bones only",
+            description="Bind to the selected bones only (their vertex groups are replaced, "
+            "the other bones' are kept)",
+            default=False),
+        "strict": bpy.props.BoolProperty(
+            name="Strict",
+            description="Refuse, naming it, whatever bbw would otherwise adapt (a bone outside "
+            "the meshes, a floating or flipped part, ...)",
+            default=False),
+    }
+
+
+_OPTIONS = ("resolution", "influences", "accuracy", "exclude", "selected_only", "strict")
+
+
 class BBW_Settings(bpy.types.PropertyGroup):
-    resolution: bpy.props.IntProperty(
-        name="Domain resolution",
-        description="Tetrahedra of the solid the weights are solved on (0: the library's "
-        "default, 50,000); more resolves thin parts and close fingers better, and takes longer",
-        default=0, min=0, soft_max=400000)
-    influences: bpy.props.IntProperty(
-        name="Influences per vertex",
-        description="Bones kept per vertex (continuous top-k truncation, renormalised; 0: "
-        "every non-zero weight)",
-        default=4, min=0, soft_max=8)
-    accuracy: bpy.props.FloatProperty(
-        name="Accuracy",
-        description="What the solver certifies: the bound on the weights' error (the "
-        "library's accuracy; with an older library, its KKT tolerance tol)",
-        default=core.default_accuracy(), min=0.0, max=1e-1, precision=10)
-    last_report: bpy.props.StringProperty(
-        name="Last report", description="What the last binding did (JSON)", default="")
+    __annotations__ = {
+        **_props(core.default_accuracy()),
+        "last_report": bpy.props.StringProperty(
+            name="Last report", description="What the last binding did (JSON)", default=""),
+    }
+
+
+REPORT_TEXT = "bbw report"
 
 
 def _deform_bones_note(arm):
@@ -53,7 +85,8 @@ def _deform_bones_note(arm):
 
 def finish(context, job, report):
     """Writes a computed job's result into the scene (main thread) and reports it with
-    report(kind, message) (an operator's self.report); returns the operator's result."""
+    report(kind, message) (an operator's self.report): every adaptation in the Info area,
+    and all of it in the text block "bbw report"; returns the operator's result."""
     s = context.scene.bbw_settings
     try:
         summary = job.apply()
@@ -61,9 +94,11 @@ def finish(context, job, report):
         report({"ERROR"}, str(e))
         return {"CANCELLED"}
     s.last_report = summary.to_json()
+    text = bpy.data.texts.get(REPORT_TEXT) or bpy.data.texts.new(REPORT_TEXT)
+    text.from_string(core.report_text(summary))
     for line in summary.adaptations:
         report({"WARNING"}, "bbw: " + line)
-    report({"INFO"}, "bbw: " + summary.brief)
+    report({"INFO"}, "bbw: " + summary.brief + f" (all of it: Text Editor > {REPORT_TEXT})")
     return {"FINISHED"}
 
 
@@ -82,7 +117,7 @@ class ModalBinding:
         wm = context.window_manager
         wm.progress_begin(0, 100)
         self.timer = wm.event_timer_add(0.1, window=context.window)
-        context.workspace.status_text_set("bbw: computing weights (Esc cancels)")
+        context.workspace.status_text_set(self.job.status())
 
     def end(self, context):
         wm = context.window_manager
@@ -100,6 +135,7 @@ class ModalBinding:
             return {"PASS_THROUGH"}
         context.window_manager.progress_update(int(100 * job.fraction))
         if not job.done():
+            context.workspace.status_text_set(job.status())
             return {"RUNNING_MODAL"}
         self.end(context)
         if job.error is not None:
@@ -114,6 +150,7 @@ class OBJECT_OT_bbw_parent_set(bpy.types.Operator):
     bl_idname = "object.bbw_parent_set"
     bl_label = "With Bounded Biharmonic Weights"
     bl_options = {"REGISTER", "UNDO"}
+    __annotations__ = _props(core.default_accuracy())
 
     _binding = None
 
@@ -123,16 +160,33 @@ class OBJECT_OT_bbw_parent_set(bpy.types.Operator):
         return (arm is not None and arm.type == "ARMATURE" and context.mode == "OBJECT"
                 and any(o.type == "MESH" for o in context.selected_objects))
 
+    def _options_from_scene(self, context):
+        # Unset options start from the sidebar's; the redo panel then changes the operator's.
+        s = context.scene.bbw_settings
+        for k in _OPTIONS:
+            if not self.properties.is_property_set(k):
+                setattr(self, k, getattr(s, k))
+
     def _start(self, context):
         arm = context.active_object
         meshes = [o for o in context.selected_objects if o.type == "MESH"]
         s = context.scene.bbw_settings
-        return core.Job(arm, meshes, resolution=s.resolution, influences=s.influences,
-                        accuracy=s.accuracy)
+        for k in _OPTIONS:  # remembered for the next binding
+            setattr(s, k, getattr(self, k))
+        return core.Job(arm, meshes, resolution=self.resolution, influences=self.influences,
+                        accuracy=self.accuracy, exclude=core.parse_patterns(self.exclude),
+                        strict=self.strict, selected_only=self.selected_only,
+                        context_meshes=core.bound_meshes(arm, meshes))
+
+    def draw(self, context):
+        col = self.layout.column()
+        for k in _OPTIONS:
+            col.prop(self, k)
 
     def execute(self, context):
         # Scripts, the redo panel, and blender -b (which calls execute, not invoke, having no
         # events): compute here, blocking.
+        self._options_from_scene(context)
         try:
             job = self._start(context)
             job.run()
@@ -145,6 +199,7 @@ class OBJECT_OT_bbw_parent_set(bpy.types.Operator):
         # The UI: compute in the background (ModalBinding). Without a window, compute here.
         if context.window is None:
             return self.execute(context)
+        self._options_from_scene(context)
         try:
             job = self._start(context)
         except core.BindError as e:
@@ -170,9 +225,8 @@ class VIEW3D_PT_bbw(bpy.types.Panel):
     def draw(self, context):
         s = context.scene.bbw_settings
         col = self.layout.column()
-        col.prop(s, "resolution")
-        col.prop(s, "influences")
-        col.prop(s, "accuracy")
+        for k in _OPTIONS:
+            col.prop(s, k)
         arm = context.active_object
         if arm is not None and arm.type == "ARMATURE":
             col.label(text=_deform_bones_note(arm))

@@ -42,10 +42,11 @@ struct CharacterOptions {
   // A part no bone reaches whose gap to the bound solid is at most this (model units) is
   // joined to it by a band of the domain ("bridged_part"); farther parts inherit the
   // weights of the nearest bound point ("inherited_part"). 0: never bridge (every such part
-  // inherits); kBridgeDefault (any negative value): 2% of the parts' bounding-box diagonal,
-  // what `bbw rig` uses.
+  // inherits); kBridgeDefault (any negative value, the default): 2% of the parts'
+  // bounding-box diagonal. Every front end (bbw weights, bbw rig, the viewer, Python, the
+  // Blender add-on) uses this default.
   static constexpr double kBridgeDefault = -1.0;
-  double bridge_distance = 0.0;
+  double bridge_distance = kBridgeDefault;
 };
 
 // One change made to the input so it could be bound, in words a user understands.
@@ -54,7 +55,11 @@ struct Adaptation {
   // "bridged_part" (no bone reaches it, its gap is within bridge_distance: joined to the
   // bound solid), "inherited_part" (no bone reaches it and it is farther: each vertex
   // takes the weights of the nearest point of the bound solid), "dropped_component",
-  // "joint_clipped", "bone_clipped", "duplicate_vertices", "degenerate_faces", "duplicate_faces",
+  // "joint_clipped", "bone_clipped", "unbound_handle" (a bone with no point inside the
+  // character, a point handle farther than 5% of its size outside: an IK target, a root
+  // below the feet, a control; not bound, its weight function 0 unless its group has other
+  // handles), "repeated_handle" (the same segment as an earlier bone, or a point on
+  // another handle: not bound), "duplicate_vertices", "degenerate_faces", "duplicate_faces",
   // "open_part", "nonmanifold_edges", "self_intersection", "loose_vertices" (docs/characters.md).
   std::string kind;
   std::string message;  // e.g. "part 'eye_L' (482 vertices) touches no bone: joined ..."
@@ -81,8 +86,9 @@ struct CharacterWeights {
 // at least 10,000 and at most 50,000 (docs/characters.md has what it costs and gains).
 int default_elements(int num_weights);
 
-// Weights for every vertex of every part. Throws InvalidInput naming the handle when a
-// bone has no point inside the character at all, or (with strict) naming the first
+// Weights for every vertex of every part. A weight function with no bound handle
+// ("unbound_handle", "repeated_handle") is a zero column of W (and of bc and result.W). Throws
+// InvalidInput when no handle lies inside any part, or (with strict) naming the first
 // adaptation; Cancelled when a progress callback returns false. A solve that does not
 // certify is returned with its status (result.ok() false), not thrown.
 CharacterWeights character_weights(const std::vector<SurfacePart>& parts, const Handles& H,

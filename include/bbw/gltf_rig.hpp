@@ -18,12 +18,13 @@
 //   - a leaf joint (no such children): one segment continuing its parent's direction from
 //     its head, half as long as the segment from the parent (the last phalanx, the head);
 //     a joint with neither children nor a parent: a point handle at its head;
-//   - a joint whose handle has no point inside any closed part (an end joint such as a
-//     head-top or finger-tip marker outside the skin, an IK target, a prop socket) and a
-//     joint whose handle coincides with another's: not bound, weight 0, listed in notes;
 //   - an excluded joint (GltfRigOptions::exclude_joints): weight 0.
-// "Inside" is the generalised winding number of each part separately, |w| > 0.5, so a part
-// with flipped faces counts and an open part (hair cards) does not.
+// Which of these handles the character binds is character_weights' decision, the same for
+// every front end (include/bbw/character.hpp): a handle with nothing inside the character
+// (an end joint such as a head-top or finger-tip marker outside the skin, an IK target, a
+// prop socket) or repeating another's ("unbound_handle", "repeated_handle") gets weight 0
+// and is in its adaptations; refused with CharacterOptions::strict. The joints' segments
+// are listed deeper joints first, so a repeated segment stays with the deeper joint.
 #pragma once
 
 #include <Eigen/Core>
@@ -43,9 +44,6 @@ struct GltfRigOptions {
   // '*' and '?' (e.g. "IK_*", "*_end"). Each entry must match some joint (else
   // InvalidInput naming it), so a typo is not silently ignored.
   std::vector<std::string> exclude_joints;
-  // A joint the mapping cannot bind (Binding::unbound, which otherwise gets weight 0) is
-  // an InvalidInput naming it and why.
-  bool strict = false;
 };
 
 struct GltfJoint {
@@ -54,15 +52,16 @@ struct GltfJoint {
     continuation,  // a leaf: one segment continuing its parent's direction
     point,         // no parent, no children: a point handle
     excluded,      // by GltfRigOptions::exclude_joints: weight 0
-    unbound,       // its handle has nothing inside the character, or repeats another's
   };
   std::string name;  // the node's name, or "node N"
   int node = -1;     // index into the asset's nodes
   int parent = -1;   // nearest ancestor joint (index into GltfRig::joints), -1 for a root
   Eigen::Matrix4d bind = Eigen::Matrix4d::Identity();  // IBM^-1: the joint's bind global
   Eigen::Vector3d head = Eigen::Vector3d::Zero();      // bind position (bind's translation)
-  Binding binding = Binding::unbound;
-  int group = -1;  // its weight function (index into GltfRig::group_joint), -1: weight 0
+  Binding binding = Binding::segments;
+  // Its weight function (index into GltfRig::group_joint; character_weights may leave it 0),
+  // -1 when excluded.
+  int group = -1;
 };
 const char* to_string(GltfJoint::Binding b);
 
@@ -93,7 +92,7 @@ struct GltfRig {
   Handles handles;
   Eigen::VectorXi groups;
   std::vector<int> group_joint;
-  std::vector<std::string> notes;  // what the mapping decided, in words (unbound joints...)
+  std::vector<std::string> notes;  // what the reading left as it was, in words (lines, points...)
   std::shared_ptr<const GltfAsset> asset;
 
   // The parts as character_weights takes them (same order as parts).

@@ -98,9 +98,9 @@ def mesh_surface_3d(V, F, handles, *, progress=None, **options):
 _with_defaults(mesh_surface_3d, ["V", "F", "handles"], [("progress", None)], MESHING_DEFAULTS)
 
 
-# CharacterOptions::bridge_distance: the library's default (0: a part no bone reaches
-# inherits), and BRIDGE_DEFAULT (2% of the size: such a part within it is joined to the
-# body's solid), what `bbw rig` and rig() use. None where there is no character path.
+# CharacterOptions::bridge_distance: the library's default, BRIDGE_DEFAULT (2% of the
+# size: a part no bone reaches within it is joined to the body's solid), what every front
+# end uses; 0 never bridges. None where there is no character path.
 BRIDGE_DISTANCE = getattr(_bbw, "CHARACTER_BRIDGE_DISTANCE", None)
 BRIDGE_DEFAULT = getattr(_bbw, "BRIDGE_DEFAULT", None)
 
@@ -117,7 +117,8 @@ def character_weights(parts, handles, *, groups=None, strict=False,
     strict: every adaptation raises InvalidInput instead. bridge_distance: a part no bone
     reaches within this gap (model units) of the bound solid is joined to it
     ("bridged_part"); farther ones inherit ("inherited_part"); 0 never bridges, BRIDGE_DEFAULT
-    is 2% of the size (as `bbw rig`).
+    (the default) is 2% of the size. A bone with nothing inside the character (a root below
+    the feet, an IK target) gets weight 0 and is reported ("unbound_handle").
 
     Returns a dict: W (per part, (#V_part, G)), adaptations (kind, message: what was
     changed so the input could be bound), status, ok, kkt, error_bound (certified, None
@@ -137,7 +138,7 @@ _with_defaults(character_weights, ["parts", "handles"],
                {**MESHING_DEFAULTS, **SOLVER_DEFAULTS})
 
 
-def rig(input, output, *, exclude_joints=(), strict=False, bridge_distance=BRIDGE_DEFAULT,
+def rig(input, output, *, exclude_joints=(), strict=False, bridge_distance=BRIDGE_DISTANCE,
         progress=None, **options):
     """`bbw rig`: a rigged glTF in, the same asset with BBW skin weights out.
 
@@ -147,10 +148,9 @@ def rig(input, output, *, exclude_joints=(), strict=False, bridge_distance=BRIDG
     JOINTS_n / WEIGHTS_n replaced (write_gltf_rig). Keywords: ``RIG_DEFAULTS`` (influences
     4 or 8, weight_bits 8 or 16), the meshing settings (``MESHING_DEFAULTS``) and the
     solver's (``SOLVER_DEFAULTS``). exclude_joints: names or glob patterns of joints that
-    must not deform. strict: every adaptation, and a joint that cannot be bound, raises
-    InvalidInput instead. bridge_distance: as character_weights', by default BRIDGE_DEFAULT
-    (2% of the size), as `bbw rig`. The GIL is released throughout; ``progress(fraction, stage)``
-    returning False raises Cancelled (nothing written).
+    must not deform. strict: every adaptation (a joint that cannot be bound included) raises
+    InvalidInput instead. bridge_distance: as character_weights'. The GIL is released
+    throughout; ``progress(fraction, stage)`` returning False raises Cancelled (nothing written).
 
     Returns a dict: output (None when the solve did not certify: nothing written), rig
     (the GltfRig read), W (per part, (#V_part, #G)), adaptations, joint_mapping_notes,
@@ -170,6 +170,6 @@ def rig(input, output, *, exclude_joints=(), strict=False, bridge_distance=BRIDG
 
 
 _with_defaults(rig, ["input", "output"],
-               [("exclude_joints", ()), ("strict", False), ("bridge_distance", BRIDGE_DEFAULT),
+               [("exclude_joints", ()), ("strict", False), ("bridge_distance", BRIDGE_DISTANCE),
                 ("progress", None)],
                {**RIG_DEFAULTS, **MESHING_DEFAULTS, **SOLVER_DEFAULTS})

@@ -51,7 +51,7 @@ void bind_character(py::module_& m) {
 #ifdef BBW_PY_CHARACTER
   m.attr("has_character") = true;
   // CharacterOptions::bridge_distance: the library's default, and the value meaning "2% of
-  // the size" (what `bbw rig` uses).
+  // the size" (the same, kBridgeDefault).
   m.attr("CHARACTER_BRIDGE_DISTANCE") = CharacterOptions{}.bridge_distance;
   m.attr("BRIDGE_DEFAULT") = CharacterOptions::kBridgeDefault;
   m.def(

@@ -127,7 +127,7 @@ void bind_rig(py::module_& m) {
   py::class_<GltfRig>(m, "GltfRig", R"(A rigged glTF read as a character (read_gltf_rig).
   path         the file read
   joints       list of dicts: name, node, parent (index into joints, -1 for a root),
-               binding ('segments' | 'continuation' | 'point' | 'excluded' | 'unbound'),
+               binding ('segments' | 'continuation' | 'point' | 'excluded'),
                weight_function (its column of the weights, -1: weight 0), head (3,), bind (4, 4)
   parts        list of dicts: name, skin, position_accessor, primitives [(mesh, primitive)],
                V (#V, 3) bind-pose positions, F (#F, 3), J (#V, 4s) the input's joint
@@ -292,7 +292,6 @@ Weights are computed in the bind pose, in the space the inverse bind matrices de
         GltfRigWriteReport wr;
         try {
           py::gil_scoped_release nogil;
-          ro.strict = strict;  // as `bbw rig --strict`: an unbound joint is refused too
           rig = read_gltf_rig(input, ro);
           co.groups = rig.groups;
           try {

@@ -286,31 +286,105 @@ struct Clipped {
 
 using detail::closest_on_triangle;
 
+// A point handle outside the skin by more than this share of the character's size is an
+// IK target, a prop socket or a control, not a joint just past a finger tip: not bound.
+constexpr double kFarPoint = 0.05;
+
+double point_segment_distance(const Vec3& p, const Vec3& a, const Vec3& b) {
+  const Vec3 d = b - a;
+  const double l2 = d.squaredNorm();
+  const double t = l2 > 0 ? std::clamp((p - a).dot(d) / l2, 0.0, 1.0) : 0.0;
+  return (a + t * d - p).norm();
+}
+
+// Handles that repeat another's (the same segment either way round, a point on another
+// handle): they would constrain the same domain vertices to 1 in two weight functions.
+// The first bone keeps a repeated segment (a glTF rig lists deeper joints first); a point
+// handle gives way to any segment through it and to an earlier point. repeat[j] is the
+// weight function j repeats, or -1.
+std::vector<int> repeated_handles(const Handles& H, double eps) {
+  const int np = static_cast<int>(H.P.size());
+  std::vector<int> repeat(static_cast<size_t>(H.num_weights()), -1);
+  if (H.CE.rows() > 0 || H.CF.rows() > 0) return repeat;  // a cage's vertices are the cage
+  auto c = [&](int i) -> Vec3 { return H.C.row(i).transpose(); };
+  for (Eigen::Index b = 0; b < H.BE.rows(); ++b)
+    for (Eigen::Index o = 0; o < b && repeat[static_cast<size_t>(np + b)] < 0; ++o) {
+      if (repeat[static_cast<size_t>(np + o)] >= 0) continue;
+      const Vec3 a0 = c(H.BE(b, 0)), a1 = c(H.BE(b, 1)), b0 = c(H.BE(o, 0)), b1 = c(H.BE(o, 1));
+      if (((a0 - b0).norm() <= eps && (a1 - b1).norm() <= eps) ||
+          ((a0 - b1).norm() <= eps && (a1 - b0).norm() <= eps))
+        repeat[static_cast<size_t>(np + b)] = np + static_cast<int>(o);
+    }
+  for (int j = 0; j < np; ++j) {
+    const Vec3 p = c(H.P(j));
+    for (Eigen::Index b = 0; b < H.BE.rows() && repeat[static_cast<size_t>(j)] < 0; ++b)
+      if (repeat[static_cast<size_t>(np + b)] < 0 &&
+          point_segment_distance(p, c(H.BE(b, 0)), c(H.BE(b, 1))) <= eps)
+        repeat[static_cast<size_t>(j)] = np + static_cast<int>(b);
+    for (int o = 0; o < j && repeat[static_cast<size_t>(j)] < 0; ++o)
+      if (repeat[static_cast<size_t>(o)] < 0 && (c(H.P(o)) - p).norm() <= eps)
+        repeat[static_cast<size_t>(j)] = o;
+  }
+  return repeat;
+}
+
 // V, F: the bound solid's surface (outward faces), to move point handles outside it in.
+// A handle that is not bound (nothing of it inside, far outside, or repeating another) is
+// left out of the result (no entry in origin) and reported; weight 0 unless its group has
+// other handles.
 Clipped clip_handles(const Handles& H, const detail::Solid& solid, const Eigen::MatrixXd& V,
-                     const Eigen::MatrixXi& F, double margin, double diag, Adaptations& ad) {
+                     const Eigen::MatrixXi& F, double margin, double diag,
+                     const Eigen::VectorXi& groups, Adaptations& ad) {
   Clipped out;
   const int np = static_cast<int>(H.P.size());
   std::vector<Vec3> C;
   for (Eigen::Index i = 0; i < H.C.rows(); ++i) C.push_back(H.C.row(i).transpose());
   std::vector<std::array<int, 2>> BE;
   std::vector<std::string> names;
-  for (int j = 0; j < np; ++j) {
-    out.origin.push_back(j);
-    names.push_back(j < static_cast<int>(H.names.size()) ? H.names[static_cast<size_t>(j)] : "");
-  }
+  std::vector<int> P;
+  auto name_of = [&](int j) {
+    return j < static_cast<int>(H.names.size()) ? H.names[static_cast<size_t>(j)] : "";
+  };
+  // What a handle left out means for its weight function.
+  auto left_out = [&](int j) -> std::string {
+    const int g = groups.size() > 0 ? groups(j) : j;
+    const long others = groups.size() > 0 ? (groups.array() == g).count() - 1 : 0;
+    return others > 0 ? "not bound (its weight function keeps the other " + std::to_string(others) +
+                            " handle" + (others == 1 ? "" : "s") + " of its group)"
+                      : "not bound, weight 0 (it moves no vertex)";
+  };
+  const std::vector<int> repeat = repeated_handles(H, 1e-6 * diag);
+  auto report_repeat = [&](int j) {
+    ad.add("repeated_handle", H.describe(j) + " repeats " +
+                                  H.describe(repeat[static_cast<size_t>(j)]) +
+                                  " (the same place): " + left_out(j));
+  };
   const double h = diag / 1000.0;
   auto inside = [&](const Vec3& p) {
     Eigen::MatrixXd Q(1, 3);
     Q.row(0) = p.transpose();
     return solid.evaluate(Q)(0) > 0.5;
   };
-  // Point handles outside (a leaf joint past a finger tip): moved to just inside the
-  // nearest point of the surface. Not for cage vertices (the cage is the shape there).
-  for (int j = 0; j < np && H.CE.rows() == 0 && H.CF.rows() == 0; ++j) {
+  const bool cage = H.CE.rows() > 0 || H.CF.rows() > 0;
+  // Point handles outside: near the skin (a leaf joint past a finger tip) moved to just
+  // inside its nearest point; far from it (an IK target, a prop socket) not bound. Not for
+  // cage vertices (the cage is the shape there).
+  for (int j = 0; j < np; ++j) {
+    if (repeat[static_cast<size_t>(j)] >= 0) {
+      report_repeat(j);
+      continue;
+    }
     const int ci = H.P(j);
     const Vec3 p = C[static_cast<size_t>(ci)];
-    if (inside(p)) continue;
+    auto keep = [&] {
+      P.push_back(ci);
+      out.origin.push_back(j);
+      names.push_back(name_of(j));
+    };
+    if (cage || inside(p)) {
+      keep();
+      continue;
+    }
     double best = INFINITY;
     Vec3 q = p, n = Vec3::Zero();
     for (Eigen::Index f = 0; f < F.rows(); ++f) {
@@ -324,6 +398,12 @@ Clipped clip_handles(const Handles& H, const detail::Solid& solid, const Eigen::
       }
     }
     const std::string who = H.describe(j);
+    if (std::sqrt(best) > kFarPoint * diag) {
+      ad.add("unbound_handle", who + " at " + fmt_point(p) + " lies outside the character, " +
+                                   fmt(std::sqrt(best)) + " from its skin (more than " +
+                                   fmt(100.0 * kFarPoint) + "% of its size): " + left_out(j));
+      continue;
+    }
     bool moved = false;
     for (const Vec3& cand : {Vec3(q - margin * n), Vec3(q + margin * (q - p).normalized()),
                              Vec3(q - 0.25 * margin * n)})
@@ -340,12 +420,18 @@ Clipped clip_handles(const Handles& H, const detail::Solid& solid, const Eigen::
     ad.add("joint_clipped", who + " at " + fmt_point(p) + " lies outside the skin by " +
                                 fmt(std::sqrt(best)) + ": moved to " +
                                 fmt_point(C[static_cast<size_t>(ci)]) + ", just inside");
+    P.push_back(ci);
+    out.origin.push_back(j);
+    names.push_back(name_of(j));
   }
   for (Eigen::Index b = 0; b < H.BE.rows(); ++b) {
     const int j = np + static_cast<int>(b);
     const std::string who = H.describe(j);
-    const std::string name =
-        j < static_cast<int>(H.names.size()) ? H.names[static_cast<size_t>(j)] : "";
+    const std::string name = name_of(j);
+    if (repeat[static_cast<size_t>(j)] >= 0) {
+      report_repeat(j);
+      continue;
+    }
     const Vec3 pa = H.C.row(H.BE(b, 0)).transpose(), pb = H.C.row(H.BE(b, 1)).transpose();
     const double len = (pb - pa).norm();
     const Eigen::MatrixXd Q = segment_samples(pa, pb, h);
@@ -391,11 +477,13 @@ Clipped clip_handles(const Handles& H, const detail::Solid& solid, const Eigen::
       else if (t1 > t0 - 2.0 * mt)
         kept.emplace_back(0.5 * (t0 + t1), 0.5 * (t0 + t1));
     }
-    if (kept.empty())
-      throw InvalidInput("character_weights: " + who + " from " + fmt_point(pa) + " to " +
-                         fmt_point(pb) +
-                         " has no point inside the character, so nothing "
-                         "there moves with it; move it into the mesh or leave it out");
+    if (kept.empty()) {
+      ad.add("unbound_handle", who + " from " + fmt_point(pa) + " to " + fmt_point(pb) +
+                                   " has no point inside the character (a root below the "
+                                   "feet, an IK target, a control): " +
+                                   left_out(j));
+      continue;
+    }
     for (const auto& [t0, t1] : kept) {
       auto point = [&](double t) {
         C.push_back(pa + t * (pb - pa));
@@ -441,13 +529,20 @@ Clipped clip_handles(const Handles& H, const detail::Solid& solid, const Eigen::
   out.H.C.resize(static_cast<Eigen::Index>(C.size()), 3);
   for (size_t i = 0; i < C.size(); ++i)
     out.H.C.row(static_cast<Eigen::Index>(i)) = C[i].transpose();
-  out.H.P = H.P;
+  out.H.P = Eigen::Map<const Eigen::VectorXi>(P.data(), static_cast<Eigen::Index>(P.size()));
   out.H.BE.resize(static_cast<Eigen::Index>(BE.size()), 2);
   for (size_t i = 0; i < BE.size(); ++i)
     out.H.BE.row(static_cast<Eigen::Index>(i)) << BE[i][0], BE[i][1];
   out.H.CE = H.CE;
   out.H.CF = H.CF;
-  out.H.PE = H.PE;
+  // Pseudo-edges between point handles that are both still bound.
+  std::vector<Eigen::Index> pe;
+  for (Eigen::Index e = 0; e < H.PE.rows(); ++e)
+    if ((out.H.P.array() == H.PE(e, 0)).any() && (out.H.P.array() == H.PE(e, 1)).any())
+      pe.push_back(e);
+  out.H.PE.resize(static_cast<Eigen::Index>(pe.size()), 2);
+  for (size_t i = 0; i < pe.size(); ++i)
+    out.H.PE.row(static_cast<Eigen::Index>(i)) = H.PE.row(pe[i]);
   bool any_name = false;
   for (const std::string& s : names) any_name |= !s.empty();
   if (any_name) out.H.names = names;
@@ -754,7 +849,8 @@ CharacterWeights character_weights(const std::vector<SurfacePart>& parts, const 
   }
   out.timings.domain = since(t_start);
   const auto t_boundary = Clock::now();
-  const Clipped clipped = clip_handles(H, solid, Vm, Fm, std::min(edge, 0.02 * diag), diag, ad);
+  const Clipped clipped =
+      clip_handles(H, solid, Vm, Fm, std::min(edge, 0.02 * diag), diag, opt.groups, ad);
   out.timings.boundary = since(t_boundary);
 
   // 5. The domain.
@@ -768,10 +864,15 @@ CharacterWeights character_weights(const std::vector<SurfacePart>& parts, const 
     if (note.find("is not inside the meshed domain: moved") != std::string::npos)
       ad.add("joint_clipped", note);
   }
-  if (out.domain.report.reason.find("self-intersection") != std::string::npos)
+  // TetGen 1.5 on a self-intersecting surface either says so or crashes on its own error
+  // path, which one depending on its heap: one adaptation, the same words either way (the
+  // meshing report has TetGen's own reason).
+  const std::string& why = out.domain.report.reason;
+  if (why.find("self-intersection") != std::string::npos ||
+      why.find("TetGen crashed") != std::string::npos)
     ad.add("self_intersection",
-           "the surface intersects itself (TetGen: " + out.domain.report.reason +
-               "); the domain is the solid by winding number");
+           "TetGen could not mesh the surface (it intersects itself, e.g. overlapping parts "
+           "joined in one mesh); the domain is the solid by winding number");
   out.timings.domain += since(t_domain);
 
   // 6. Boundary conditions, summed per group, on what the domain holds of each handle.
@@ -782,16 +883,39 @@ CharacterWeights character_weights(const std::vector<SurfacePart>& parts, const 
   const BoundaryConditions bc = boundary_conditions(D.V, D.T, held.H);
   out.bc.b = bc.b;
   out.bc.bc = Eigen::MatrixXd::Zero(bc.bc.rows(), G);
+  std::vector<char> active(static_cast<size_t>(G), 0);  // groups with a bound handle
   for (Eigen::Index j = 0; j < bc.bc.cols(); ++j) {
     const int o = held.origin[static_cast<size_t>(j)];
     const int g = opt.groups.size() > 0 ? opt.groups(o) : o;
     out.bc.bc.col(g) += bc.bc.col(j);
+    active[static_cast<size_t>(g)] = 1;
   }
+  // The groups left without any bound handle are not solved: their weight is 0.
+  std::vector<int> solved;
+  for (int g = 0; g < G; ++g)
+    if (active[static_cast<size_t>(g)]) solved.push_back(g);
   out.timings.boundary += since(t_bc);
 
-  // 7. Solve.
+  // 7. Solve (the bound groups), the others' columns zero.
   const auto t_solve = Clock::now();
-  out.result = bbw(D.V, D.T, out.bc.b, out.bc.bc, opt.solve);
+  if (static_cast<int>(solved.size()) == G) {
+    out.result = bbw(D.V, D.T, out.bc.b, out.bc.bc, opt.solve);
+  } else {
+    Eigen::MatrixXd bcs(out.bc.bc.rows(), static_cast<Eigen::Index>(solved.size()));
+    for (size_t k = 0; k < solved.size(); ++k)
+      bcs.col(static_cast<Eigen::Index>(k)) = out.bc.bc.col(solved[k]);
+    BbwResult r = bbw(D.V, D.T, out.bc.b, bcs, opt.solve);
+    out.result = r;
+    out.result.W = Eigen::MatrixXd::Zero(r.W.rows(), G);
+    HandleReport zero;  // exact: the weight is 0 everywhere
+    zero.error_bound = zero.output_error_bound = 0.0;
+    const bool per_handle = r.handles.size() == solved.size();  // not one coupled report
+    if (per_handle) out.result.handles.assign(static_cast<size_t>(G), zero);
+    for (size_t k = 0; k < solved.size(); ++k) {
+      out.result.W.col(solved[k]) = r.W.col(static_cast<Eigen::Index>(k));
+      if (per_handle) out.result.handles[static_cast<size_t>(solved[k])] = r.handles[k];
+    }
+  }
   out.timings.solve = since(t_solve);
   if (out.result.status == SolveStatus::cancelled)
     throw Cancelled("character_weights: cancelled during the solve");

@@ -38,59 +38,10 @@ bool glob_match(const char* p, const char* s) {
   return false;
 }
 
-// Generalised winding number of one triangle soup at q (Jacobson et al. 2013): the solid
-// angles of its triangles seen from q over 4 pi.
-double winding(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F, const Eigen::Vector3d& q) {
-  double sum = 0.0;
-  for (Eigen::Index f = 0; f < F.rows(); ++f) {
-    const Eigen::Vector3d a = V.row(F(f, 0)).transpose() - q, b = V.row(F(f, 1)).transpose() - q,
-                          c = V.row(F(f, 2)).transpose() - q;
-    const double la = a.norm(), lb = b.norm(), lc = c.norm();
-    const double num = a.dot(b.cross(c));
-    const double den = la * lb * lc + a.dot(b) * lc + b.dot(c) * la + c.dot(a) * lb;
-    sum += 2.0 * std::atan2(num, den);
-  }
-  return sum / (4.0 * std::numbers::pi);
-}
-
-struct InsideTest {
-  const std::vector<GltfPart>* parts;
-  std::vector<Eigen::AlignedBox3d> boxes;
-  explicit InsideTest(const std::vector<GltfPart>& p) : parts(&p) {
-    for (const GltfPart& part : p) {
-      Eigen::AlignedBox3d box;
-      for (Eigen::Index v = 0; v < part.V.rows(); ++v) box.extend(part.V.row(v).transpose());
-      boxes.push_back(box);
-    }
-  }
-  // Inside some part: |winding number| > 1/2 of that part alone (orientation-free).
-  bool operator()(const Eigen::Vector3d& q) const {
-    for (size_t i = 0; i < parts->size(); ++i)
-      if (boxes[i].contains(q) && (*parts)[i].F.rows() > 0 &&
-          std::abs(winding((*parts)[i].V, (*parts)[i].F, q)) > 0.5)
-        return true;
-    return false;
-  }
-  bool segment(const Eigen::Vector3d& a, const Eigen::Vector3d& b) const {
-    if ((*this)(a) || (*this)(b)) return true;
-    for (int i = 1; i < 16; ++i)
-      if ((*this)(a + (b - a) * (i / 16.0))) return true;
-    return false;
-  }
-};
-
 std::string fmt(const Eigen::Vector3d& p) {
   char buf[96];
   std::snprintf(buf, sizeof buf, "(%.4g, %.4g, %.4g)", p.x(), p.y(), p.z());
   return buf;
-}
-
-double point_segment_distance(const Eigen::Vector3d& p, const Eigen::Vector3d& a,
-                              const Eigen::Vector3d& b) {
-  const Eigen::Vector3d d = b - a;
-  const double l2 = d.squaredNorm();
-  const double t = l2 > 0 ? std::clamp((p - a).dot(d) / l2, 0.0, 1.0) : 0.0;
-  return (a + t * d - p).norm();
 }
 
 // The primitive's triangles (mode 4, 5, 6; default 4), indices into the vertex set.
@@ -183,8 +134,6 @@ const char* to_string(GltfJoint::Binding b) {
       return "point";
     case GltfJoint::Binding::excluded:
       return "excluded";
-    case GltfJoint::Binding::unbound:
-      return "unbound";
   }
   return "?";
 }
@@ -410,8 +359,9 @@ GltfRig read_gltf_rig(const std::string& path, const GltfRigOptions& opt) {
     return p;
   };
 
-  // Handles per joint; then drop what lies wholly outside or repeats another handle.
-  const InsideTest inside(rig.parts);
+  // Handles per joint. Which of them the character binds (a handle wholly outside the
+  // skin, one repeating another's) is decided by character_weights, the same for every
+  // front end: here each joint only becomes its segments or point.
   struct Seg {
     Eigen::Vector3d a, b;
     int joint;
@@ -420,7 +370,8 @@ GltfRig read_gltf_rig(const std::string& path, const GltfRigOptions& opt) {
   std::vector<Seg> segs;
   std::vector<std::pair<int, Eigen::Vector3d>> points;
   // Deeper joints first: when two joints' segments coincide (our own export puts its root
-  // at the origin, where a bone's joint may be), the more specific joint keeps it.
+  // at the origin, where a bone's joint may be), the character path keeps the first bone,
+  // so the more specific joint keeps it.
   std::vector<int> depth(nj, 0), order(nj);
   for (int j = 0; j < nj; ++j)
     for (int p = rig.joints[j].parent; p >= 0 && depth[j] <= nj; p = rig.joints[p].parent)
@@ -447,73 +398,16 @@ GltfRig read_gltf_rig(const std::string& path, const GltfRigOptions& opt) {
         jt.binding = GltfJoint::Binding::continuation;
       } else {
         jt.binding = GltfJoint::Binding::point;
-      }
-    }
-    if (jt.binding == GltfJoint::Binding::point) {
-      if (inside(jt.head)) {
         points.emplace_back(j, jt.head);
-      } else {
-        jt.binding = GltfJoint::Binding::unbound;
-        rig.notes.push_back("joint '" + jt.name + "' (no parent, no children) lies outside the " +
-                            "character at " + fmt(jt.head) + ": not bound, weight 0");
       }
-      continue;
     }
-    int kept = 0;
-    for (const Seg& s : mine) {
-      bool repeat = false;
-      for (const Seg& o : segs)
-        if (((o.a - s.a).norm() <= eps && (o.b - s.b).norm() <= eps) ||
-            ((o.a - s.b).norm() <= eps && (o.b - s.a).norm() <= eps)) {
-          rig.notes.push_back("joint '" + jt.name + "': segment " + s.name + " repeats " + o.name +
-                              ": dropped");
-          repeat = true;
-          break;
-        }
-      if (repeat) continue;
-      if (!inside.segment(s.a, s.b)) {
-        rig.notes.push_back(
-            "joint '" + jt.name + "': segment " + fmt(s.a) + " - " + fmt(s.b) +
-            (jt.binding == GltfJoint::Binding::continuation ? " (continuing its parent)" : "") +
-            " lies wholly outside the character: dropped");
-        continue;
-      }
-      segs.push_back(s);
-      ++kept;
-    }
-    if (kept == 0) {
-      jt.binding = GltfJoint::Binding::unbound;
-      rig.notes.push_back("joint '" + jt.name + "' has no handle inside the character: not " +
-                          "bound, weight 0 (it moves no vertex)");
-    }
+    for (const Seg& s : mine) segs.push_back(s);
   }
-  // Point handles on another handle would share its vertex: not bound.
-  for (auto it = points.begin(); it != points.end();) {
-    bool on = false;
-    for (const Seg& s : segs) on = on || point_segment_distance(it->second, s.a, s.b) <= eps;
-    for (auto o = points.begin(); o != it; ++o) on = on || (o->second - it->second).norm() <= eps;
-    if (on) {
-      rig.joints[it->first].binding = GltfJoint::Binding::unbound;
-      rig.notes.push_back("joint '" + rig.joints[it->first].name + "' lies on another joint's " +
-                          "handle: not bound, weight 0");
-      it = points.erase(it);
-    } else {
-      ++it;
-    }
-  }
-
-  if (opt.strict)
-    for (const GltfJoint& jt : rig.joints)
-      if (jt.binding == GltfJoint::Binding::unbound)
-        bad("joint '" + jt.name +
-            "' could not be bound (strict; without it the joint gets weight 0): " +
-            (rig.notes.empty() ? std::string() : rig.notes.front()));
 
   // Groups in joint order; Handles: points first, then bones.
   for (int j = 0; j < nj; ++j) {
     GltfJoint& jt = rig.joints[j];
-    if (jt.binding == GltfJoint::Binding::excluded || jt.binding == GltfJoint::Binding::unbound)
-      continue;
+    if (jt.binding == GltfJoint::Binding::excluded) continue;
     jt.group = static_cast<int>(rig.group_joint.size());
     rig.group_joint.push_back(j);
   }
@@ -543,7 +437,7 @@ GltfRig read_gltf_rig(const std::string& path, const GltfRigOptions& opt) {
   H.C.resize(static_cast<Eigen::Index>(C.size()), 3);
   for (size_t i = 0; i < C.size(); ++i) H.C.row(static_cast<Eigen::Index>(i)) = C[i].transpose();
   rig.groups = Eigen::Map<Eigen::VectorXi>(groups.data(), static_cast<Eigen::Index>(groups.size()));
-  if (rig.group_joint.empty()) bad("no joint could be bound (every joint is excluded or outside)");
+  if (rig.group_joint.empty()) bad("every joint is excluded");
   rig.asset = std::move(asset);
   return rig;
 }

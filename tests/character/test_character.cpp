@@ -142,8 +142,9 @@ TEST(CharacterWeights, NearFloatingPartIsBridgedAFarOneInherits) {
   // about 0.02 above it (0.7% of the body's size, under the default 2%), "far" 0.28 away.
   const std::vector<SurfacePart> parts = {body(), sphere("near", {1.0, 0.344, 0.0}, 0.1),
                                           sphere("far", {-1.0, 0.6, 0.0}, 0.1)};
-  CharacterOptions bridging = small_options();
-  bridging.bridge_distance = CharacterOptions::kBridgeDefault;
+  // Bridging at 2% of the size is the library's default, the one every front end uses.
+  const CharacterOptions bridging = small_options();
+  EXPECT_EQ(bridging.bridge_distance, CharacterOptions::kBridgeDefault);
   const CharacterWeights cw = bbw::character_weights(parts, two_bones(), bridging);
   expect_valid(cw, parts, 2);
   ASSERT_EQ(count_kind(cw, "bridged_part"), 1) << all_messages(cw);
@@ -166,8 +167,10 @@ TEST(CharacterWeights, NearFloatingPartIsBridgedAFarOneInherits) {
   EXPECT_GT(around, 3);
   EXPECT_GT(cw.W[1].col(1).minCoeff(), 0.9);
   EXPECT_GT(cw.W[2].col(0).minCoeff(), 0.9);
-  // Without bridging (the library's default): both inherit; strict refuses the bridge.
-  const CharacterWeights cw0 = bbw::character_weights(parts, two_bones(), small_options());
+  // Without bridging (0): both inherit; strict refuses the bridge.
+  CharacterOptions no_bridge = small_options();
+  no_bridge.bridge_distance = 0.0;
+  const CharacterWeights cw0 = bbw::character_weights(parts, two_bones(), no_bridge);
   EXPECT_EQ(count_kind(cw0, "bridged_part"), 0);
   EXPECT_EQ(count_kind(cw0, "inherited_part"), 2);
   CharacterOptions strict = bridging;
@@ -234,7 +237,10 @@ TEST(CharacterWeights, BoneLeavingAndReEnteringIsConstrainedInside) {
   EXPECT_GT(cw.W[1].col(1).minCoeff(), 0.99);
 }
 
-TEST(CharacterWeights, BoneWithNothingInsideIsAnErrorNamingIt) {
+TEST(CharacterWeights, BonesWithNothingInsideGetWeightZeroAndAreReported) {
+  // A root below the feet, an IK pole target behind the knee: bones with no point inside
+  // the character. Not bound (weight 0 everywhere), named in the adaptations; strict
+  // refuses, naming the first.
   const std::vector<SurfacePart> parts = {body()};
   bbw::Handles H = two_bones();
   H.C.conservativeResize(5, 3);
@@ -242,13 +248,58 @@ TEST(CharacterWeights, BoneWithNothingInsideIsAnErrorNamingIt) {
   H.C.row(4) << 0, 2, 0;
   H.BE.conservativeResize(3, 2);
   H.BE.row(2) << 3, 4;
+  H.names.resize(2);
   H.names.push_back("antenna");
+  const CharacterWeights cw = bbw::character_weights(parts, H, small_options());
+  expect_valid(cw, parts, 3);
+  ASSERT_EQ(count_kind(cw, "unbound_handle"), 1) << all_messages(cw);
+  EXPECT_NE(all_messages(cw).find("bone 2 ('antenna')"), std::string::npos) << all_messages(cw);
+  EXPECT_NE(all_messages(cw).find("weight 0"), std::string::npos) << all_messages(cw);
+  EXPECT_EQ(cw.W[0].col(2).cwiseAbs().maxCoeff(), 0.0);
+  EXPECT_EQ(cw.result.W.col(2).cwiseAbs().maxCoeff(), 0.0);
+  EXPECT_EQ(cw.bc.bc.cols(), 3);
+  // The bound bones' weights are those without the antenna (to the solver's accuracy).
+  const CharacterWeights two = bbw::character_weights(parts, two_bones(), small_options());
+  EXPECT_LT((cw.W[0].leftCols(2) - two.W[0]).cwiseAbs().maxCoeff(), 1e-6);
+  CharacterOptions strict = small_options();
+  strict.strict = true;
   try {
-    (void)bbw::character_weights(parts, H, small_options());
-    FAIL() << "no error";
+    (void)bbw::character_weights(parts, H, strict);
+    FAIL() << "strict accepted a bone outside";
   } catch (const bbw::InvalidInput& e) {
     EXPECT_NE(std::string(e.what()).find("bone 2 ('antenna')"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("unbound_handle"), std::string::npos) << e.what();
   }
+  // Every handle outside: nothing can be bound, an error naming one.
+  bbw::Handles out;
+  out.C = H.C.bottomRows(2);
+  out.BE.resize(1, 2);
+  out.BE << 0, 1;
+  EXPECT_THROW(bbw::character_weights(parts, out, small_options()), bbw::InvalidInput);
+}
+
+TEST(CharacterWeights, RepeatedAndFarPointHandlesAreNotBound) {
+  // A helper bone repeating the torso bone the other way round, a point handle on the head
+  // bone, and a point far outside (an IK target): weight 0 each, reported.
+  const std::vector<SurfacePart> parts = {body()};
+  bbw::Handles H = two_bones();
+  const Eigen::Index nc = H.C.rows();
+  H.C.conservativeResize(nc + 2, 3);
+  H.C.row(nc) = 0.5 * (H.C.row(H.BE(1, 0)) + H.C.row(H.BE(1, 1)));
+  H.C.row(nc + 1) << 0.0, 1.5, 0.0;
+  H.P.resize(2);
+  H.P << static_cast<int>(nc), static_cast<int>(nc + 1);
+  H.BE.conservativeResize(3, 2);
+  H.BE.row(2) << H.BE(0, 1), H.BE(0, 0);
+  H.names = {"on_head", "ik_target", "torso", "head", "helper"};
+  // Weight functions: point 0 (on the head bone), point 1 (far), bones 2, 3, 4 (4 repeats 2).
+  const CharacterWeights cw = bbw::character_weights(parts, H, small_options());
+  expect_valid(cw, parts, 5);
+  EXPECT_EQ(count_kind(cw, "repeated_handle"), 2) << all_messages(cw);
+  EXPECT_EQ(count_kind(cw, "unbound_handle"), 1) << all_messages(cw);
+  for (int j : {0, 1, 4}) EXPECT_EQ(cw.W[0].col(j).maxCoeff(), 0.0) << j;
+  const CharacterWeights two = bbw::character_weights(parts, two_bones(), small_options());
+  EXPECT_LT((cw.W[0].middleCols(2, 2) - two.W[0]).cwiseAbs().maxCoeff(), 1e-6);
 }
 
 TEST(CharacterWeights, DuplicateVerticesAreMergedAndKeepTheirRows) {

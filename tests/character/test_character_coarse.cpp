@@ -41,9 +41,21 @@ TEST(HeavyCharacterCoarse, FingerBonesThroughAThinGapAreClippedNotRefused) {
       EXPECT_LE(W.maxCoeff(), 1.0);
       EXPECT_LT((W.rowwise().sum().array() - 1.0).abs().maxCoeff(), 1e-9);
     }
-    // Every weight function is constrained somewhere: 1 at some domain vertex.
-    for (Eigen::Index g = 0; g < cw.bc.bc.cols(); ++g)
-      EXPECT_GT(cw.bc.bc.col(g).maxCoeff(), 0.999) << "group " << g << " spacing " << spacing;
+    // Every weight function is constrained somewhere (1 at some domain vertex), except the
+    // end joints' outside the skin: weight 0, reported as not bound.
+    std::string unbound;
+    for (const bbw::Adaptation& a : cw.adaptations)
+      if (a.kind == "unbound_handle") unbound += a.message + "\n";
+    int zero = 0;
+    for (Eigen::Index g = 0; g < cw.bc.bc.cols(); ++g) {
+      if (cw.bc.bc.col(g).maxCoeff() > 0.999) continue;
+      ++zero;
+      const std::string& name = rig.joints[rig.group_joint[g]].name;
+      EXPECT_NE(unbound.find("'" + name + "'"), std::string::npos) << name << "\n" << unbound;
+      for (const Eigen::MatrixXd& W : cw.W) EXPECT_EQ(W.col(g).maxCoeff(), 0.0) << name;
+    }
+    EXPECT_GT(zero, 0);
+    EXPECT_LT(zero, cw.bc.bc.cols() / 2);
     // A bone inside the skin but leaving the coarser domain is reported as such.
     bool domain_clipped = false;
     for (const bbw::Adaptation& a : cw.adaptations)

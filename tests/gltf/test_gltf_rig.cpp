@@ -196,13 +196,14 @@ TEST(GltfRig, ReadsPartsJointsAndTheMapping) {
   EXPECT_LT((rig.parts[0].V - ch.parts[0].V).cwiseAbs().maxCoeff(), 1e-6);
   for (size_t j = 0; j < rig.joints.size(); ++j)
     EXPECT_LT((rig.joints[j].head - ch.joint_heads.row(j).transpose()).norm(), 1e-6);
-  // End joints outside the skin are not bound; the fingers' middle joints are segments;
-  // the head (whose only child is outside) keeps a segment towards it.
+  // End joints are leaves continuing their parent (whether they are bound is the character
+  // path's decision: HeavyGltfRig.RigCommandOnTheCharacter); the fingers' middle joints are
+  // segments; the head keeps a segment towards its end joint.
   for (const char* end : {"HeadTop_End", "LeftHandIndex3_End", "RightToe_End"}) {
     const int j = joint_index(rig, end);
     ASSERT_GE(j, 0) << end;
-    EXPECT_EQ(rig.joints[j].binding, GltfJoint::Binding::unbound) << end;
-    EXPECT_EQ(rig.joints[j].group, -1);
+    EXPECT_EQ(rig.joints[j].binding, GltfJoint::Binding::continuation) << end;
+    EXPECT_GE(rig.joints[j].group, 0);
   }
   EXPECT_EQ(rig.joints[joint_index(rig, "LeftHandIndex2")].binding, GltfJoint::Binding::segments);
   EXPECT_EQ(rig.joints[joint_index(rig, "Head")].binding, GltfJoint::Binding::segments);
@@ -214,21 +215,6 @@ TEST(GltfRig, ReadsPartsJointsAndTheMapping) {
   EXPECT_EQ(rig.groups.size(), rig.handles.num_weights());
   EXPECT_EQ(rig.handles.names.size(), size_t(rig.handles.num_weights()));
   validate_handles(rig.handles, "test");
-  // The notes name each unbound joint.
-  std::string notes;
-  for (const auto& n : rig.notes) notes += n + "\n";
-  EXPECT_NE(notes.find("HeadTop_End"), std::string::npos) << notes;
-  // Strict: an unbound joint is an error naming the file and the joint.
-  GltfRigOptions strict;
-  strict.strict = true;
-  try {
-    (void)read_gltf_rig(dir / "c.glb", strict);
-    ADD_FAILURE() << "strict accepted unbound joints";
-  } catch (const InvalidInput& e) {
-    const std::string m = e.what();
-    EXPECT_NE(m.find("c.glb"), std::string::npos) << m;
-    EXPECT_NE(m.find("could not be bound"), std::string::npos) << m;
-  }
 }
 
 TEST(GltfRig, ExcludedJointsGetNoWeightAndPatternsMustMatch) {
@@ -468,6 +454,20 @@ TEST(HeavyGltfRig, RigCommandOnTheCharacter) {
   std::ifstream f(dir / "r.json");
   const nlohmann::json rep = nlohmann::json::parse(f);
   EXPECT_FALSE(rep["adaptations"].empty());
+  // The end joints outside the skin (head top, finger tips, toes) are reported by the
+  // character path and get weight 0: no stored influence names them.
+  std::string unbound;
+  for (const auto& x : rep["adaptations"])
+    if (x["kind"] == "unbound_handle") unbound += x["message"].get<std::string>() + "\n";
+  for (const char* end : {"HeadTop_End", "LeftHandIndex3_End", "RightToe_End"}) {
+    EXPECT_NE(unbound.find(std::string("'") + end + "'"), std::string::npos) << end << unbound;
+    const int j = joint_index(back, end);
+    for (const GltfPart& p : back.parts)
+      for (Eigen::Index v = 0; v < p.V.rows(); ++v)
+        for (Eigen::Index s = 0; s < p.W.cols(); ++s) {
+          if (p.J(v, s) == j) ASSERT_EQ(p.W(v, s), 0.0) << end << " " << p.name << " " << v;
+        }
+  }
   EXPECT_EQ(rep["joints"].size(), back.joints.size());
   // Each weight function's entry is named by its joint (a joint's group, not a segment).
   GltfRigOptions as_run;

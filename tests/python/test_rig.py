@@ -42,9 +42,11 @@ def test_defaults_come_from_the_library():
         for k, v in d.items():
             assert sig.parameters[k].default == v, k
     assert sig.parameters["exclude_joints"].default == ()
-    # as `bbw rig`: parts near the body bridged; character_weights: the library's default
+    # rig(): the library's default (2% of the size), as every front end
     assert sig.parameters["bridge_distance"].default == bbw.BRIDGE_DEFAULT < 0
-    assert inspect.signature(bbw.character_weights).parameters["bridge_distance"].default == 0
+    # One default for every front end: the library's (2% of the size).
+    assert inspect.signature(bbw.character_weights).parameters["bridge_distance"].default == \
+        bbw.BRIDGE_DEFAULT
 
 
 def test_rig_the_character(rigged):
