@@ -78,6 +78,15 @@ class BBW_Settings(bpy.types.PropertyGroup):
 REPORT_TEXT = "bbw report"
 
 
+def _draw_options(col, data):
+    for k in _OPTIONS:
+        if k == "exclude":  # a text field: its label above it, where the sidebar is narrow
+            col.label(text="Leave out bones (names, * ?):")
+            col.prop(data, k, text="")
+        else:
+            col.prop(data, k)
+
+
 def _deform_bones_note(arm):
     n = sum(1 for b in arm.data.bones if b.use_deform)
     return f"{n} deforming bone{'s' if n != 1 else ''}"
@@ -179,9 +188,7 @@ class OBJECT_OT_bbw_parent_set(bpy.types.Operator):
                         context_meshes=core.bound_meshes(arm, meshes))
 
     def draw(self, context):
-        col = self.layout.column()
-        for k in _OPTIONS:
-            col.prop(self, k)
+        _draw_options(self.layout.column(), self)
 
     def execute(self, context):
         # Scripts, the redo panel, and blender -b (which calls execute, not invoke, having no
@@ -225,8 +232,7 @@ class VIEW3D_PT_bbw(bpy.types.Panel):
     def draw(self, context):
         s = context.scene.bbw_settings
         col = self.layout.column()
-        for k in _OPTIONS:
-            col.prop(s, k)
+        _draw_options(col, s)
         arm = context.active_object
         if arm is not None and arm.type == "ARMATURE":
             col.label(text=_deform_bones_note(arm))

@@ -145,15 +145,30 @@ def explain(message, strict):
     return f"bbw: {message}.{hint}" if not message.endswith(".") else f"bbw: {message}{hint}"
 
 
+# The report's order: what changes which bones move what first.
+_KIND_ORDER = ("unbound_handle", "repeated_handle", "bridged_part", "inherited_part",
+               "joint_clipped", "bone_clipped", "dropped_component")
+
+
 def report_text(summary):
-    """The text block's contents: what was bound, then every adaptation, one per line."""
+    """The text block's contents: what was bound, the bones left at weight 0, then every
+    adaptation grouped by kind."""
+    d = summary.details
     lines = ["bbw: " + summary.brief, ""]
-    if summary.adaptations:
-        lines.append(f"What bbw adapted ({len(summary.adaptations)}):")
-        lines += ["  " + a for a in summary.adaptations]
+    if d.get("weight_zero"):
+        lines += ["Bones at weight 0 (nothing of them inside the meshes): "
+                  + ", ".join(d["weight_zero"]), ""]
+    ads = d.get("adaptation_list", [])
+    if ads:
+        kinds = sorted({a["kind"] for a in ads},
+                       key=lambda k: (_KIND_ORDER.index(k) if k in _KIND_ORDER else 99, k))
+        lines.append(f"What bbw adapted ({len(ads)}):")
+        for k in kinds:
+            mine = [a["message"] for a in ads if a["kind"] == k]
+            lines.append(f"  {k} ({len(mine)}):")
+            lines += ["    " + m for m in mine]
     else:
         lines.append("Nothing had to be adapted.")
-    d = summary.details
     t = d.get("timings", {})
     if t:
         lines += ["", "Stages (s): " + ", ".join(f"{k} {v:.2f}" for k, v in t.items()
