@@ -103,6 +103,10 @@ def bound_meshes(arm, exclude_objects=()):
             and any(m.type == "ARMATURE" and m.object == arm for m in o.modifiers)]
 
 
+# The library's progress stages, in the status bar's words.
+_STAGES = {"meshing": "meshing the solid", "weights": "solving the weights"}
+
+
 def status_line(stage, fraction, elapsed):
     """The status bar's text while computing: stage, share done, an estimate of the time
     left (from the time so far, once a little is done)."""
@@ -111,7 +115,8 @@ def status_line(stage, fraction, elapsed):
     if 0.03 <= fraction < 1.0 and elapsed > 0.5:
         rest = elapsed * (1.0 - fraction) / fraction
         left = f", about {rest:.0f} s left" if rest >= 1.5 else ", a second left"
-    return f"bbw: {stage or 'starting'} {pct}%{left} (Esc cancels)"
+    stage = _STAGES.get(stage, stage) or "starting"
+    return f"bbw: {stage} {pct}%{left} (Esc cancels)"
 
 
 def mesh_part(obj, arm):
