@@ -227,6 +227,17 @@ check(bpy.ops.object.bbw_parent_set(resolution=ELEMENTS, exclude="pole.*, root")
       "leaving bones out by pattern")
 rep = json.loads(bpy.context.scene.bbw_settings.last_report)
 check(not any(b in rep["bones"] for b in outside), "the left-out bones are not handles")
+# Strict: the first adaptation is refused, saying what to do; nothing is changed.
+before = weights_of(head_ob, deforming)
+try:
+    bpy.ops.object.bbw_parent_set(resolution=ELEMENTS, strict=True)
+    msg = ""
+except RuntimeError as e:
+    msg = str(e)
+check("(strict: this adaptation is an error" in msg and "Untick Strict" in msg,
+      "strict refuses the first adaptation, saying what to do: " + msg.strip()[:160])
+check(np.array_equal(weights_of(head_ob, deforming), before), "a refused binding changes nothing")
+bpy.context.scene.bbw_settings.strict = False
 print(f"SUMMARY: {len(V)} vertices, bone heat {heat_unweighted} unweighted in {t_heat:.2f} s, "
       f"bbw all weighted in {t_bbw:.2f} s")
 print("PASS")
