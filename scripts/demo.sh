@@ -19,7 +19,7 @@ echo
 echo "Built:"
 echo "  command-line tool  build/release/bbw"
 if [[ -f build/release/bbw_blender.zip ]]; then
-  echo "  Python module      build/release/python/bbw  (PYTHONPATH=build/release/python python3 -c 'import bbw')"
+  echo "  Python module      build/release/python/bbw  (PYTHONPATH=build/release/python /usr/bin/python3 -c 'import bbw')"
   echo "  Blender add-on     build/release/bbw_blender.zip  (Blender 3.4-4.1: Preferences > Add-ons > Install)"
   if [[ -f build/release/bbw_blender_extension.zip ]]; then
     echo "  Blender extension  build/release/bbw_blender_extension.zip  (Blender 4.2+: Preferences > Get Extensions > Install from Disk)"

@@ -47,6 +47,32 @@ TEST(CharacterCli, EndJointOutsideIsClippedReportedAndRefusedWithStrict) {
   fs::remove_all(dir);
 }
 
+TEST(CharacterCli, BoneWithNothingInsideGetsWeightZeroAndIsReported) {
+  // A root bone below the body (as rigs have one on the floor), then the torso and head.
+  const fs::path dir = fs::temp_directory_path() / ("bbw-char-root-" + std::to_string(::getpid()));
+  fs::create_directories(dir);
+  const bbw::SurfacePart b = bbw::testchar::body();
+  bbw::write_obj((dir / "body.obj").string(), b.V, b.F);
+  std::ofstream(dir / "rig.tgf")
+      << "1 -1 -1 0\n2 1 -1 0\n3 -1 0 0\n4 0.3 0 0\n5 1.1 0 0\n#\n1 2\n3 4\n4 5\n#\n";
+  const std::string args = "weights " + (dir / "body.obj").string() + " " +
+                           (dir / "rig.tgf").string() + " -o " + (dir / "W.dmat").string() +
+                           " --elements 3000";
+  const bbw::test::CliRun r = bbw::test::run_bbw(args, dir);
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.err.find("adapted (unbound_handle): bone 0"), std::string::npos) << r.err;
+  const Eigen::MatrixXd W = bbw::read_dmat((dir / "W.dmat").string());
+  ASSERT_EQ(W.cols(), 3);
+  EXPECT_EQ(W.col(0).cwiseAbs().maxCoeff(), 0.0);
+  EXPECT_LT((W.rowwise().sum().array() - 1.0).abs().maxCoeff(), 1e-9);
+  fs::remove(dir / "W.dmat");
+  const bbw::test::CliRun s = bbw::test::run_bbw(args + " --strict", dir);
+  EXPECT_EQ(s.code, 2) << s.err;
+  EXPECT_NE(s.err.find("unbound_handle"), std::string::npos) << s.err;
+  EXPECT_FALSE(fs::exists(dir / "W.dmat"));
+  fs::remove_all(dir);
+}
+
 }  // namespace
 
 namespace {
