@@ -108,13 +108,15 @@ _STAGES = {"meshing": "meshing the solid", "weights": "solving the weights"}
 
 
 def status_line(stage, fraction, elapsed):
-    """The status bar's text while computing: stage, share done, an estimate of the time
-    left (from the time so far, once a little is done)."""
+    """The status bar's text while computing: stage, share of it done, an estimate of the
+    time left (from the stage's time so far, once a little is done; the library reports
+    each stage from 0 to 1, and the solve is the last long one)."""
     pct = int(100 * max(0.0, min(1.0, fraction)))
     left = ""
     if 0.03 <= fraction < 1.0 and elapsed > 0.5:
         rest = elapsed * (1.0 - fraction) / fraction
-        left = f", about {rest:.0f} s left" if rest >= 1.5 else ", a second left"
+        left = f", about {rest:.0f} s" if rest >= 1.5 else ", a second"
+        left += " left" if stage == "weights" else " of this stage left"
     stage = _STAGES.get(stage, stage) or "starting"
     return f"bbw: {stage} {pct}%{left} (Esc cancels)"
 
@@ -212,7 +214,7 @@ class Job:
         self.accuracy = default_accuracy() if accuracy is None else float(accuracy)
         self.strict = bool(strict)
         self.fraction, self.stage = 0.0, ""
-        self.started = None
+        self.started = self.stage_started = None
         self.result, self.error, self.cancelled = None, None, False
         self._cancel = threading.Event()
         self._thread = None
@@ -221,9 +223,12 @@ class Job:
         return 0.0 if self.started is None else time.monotonic() - self.started
 
     def status(self):
-        return status_line(self.stage, self.fraction, self.elapsed())
+        t = self.stage_started or self.started
+        return status_line(self.stage, self.fraction, 0.0 if t is None else time.monotonic() - t)
 
     def _progress(self, fraction, stage):
+        if stage != self.stage:
+            self.stage_started = time.monotonic()
         self.fraction, self.stage = fraction, stage
         return not self._cancel.is_set()
 

@@ -85,7 +85,9 @@ check(not any(g.name.startswith("foot_ik") for g in robot.vertex_groups),
       "the non-deforming controls get no vertex group")
 check(core.status_line("weights", 0.5, 10.0) ==
       "bbw: solving the weights 50%, about 10 s left (Esc cancels)"
-      and core.status_line("meshing", 0.01, 0.2) == "bbw: meshing the solid 1% (Esc cancels)",
+      and core.status_line("meshing", 0.01, 0.2) == "bbw: meshing the solid 1% (Esc cancels)"
+      and core.status_line("meshing", 0.25, 1.0) ==
+      "bbw: meshing the solid 25%, about 3 s of this stage left (Esc cancels)",
       "the status bar's line: stage, share done, time left once a little is done")
 text = bpy.data.texts.get("bbw report")
 check(text is not None and "unbound_handle" in text.as_string() and "'pole.L'" in text.as_string(),
