@@ -3,9 +3,11 @@
         blender --factory-startup --enable-event-simulate \
         --python scripts/blender_screenshots.py -- docs/blender
 Builds the robot of tests/blender/test_addon_rig.py, binds it with the add-on (the
-operator, as the menu runs it), then captures the window with the bbw sidebar panel and
-the report, and the robot posed (an arm, the spine, the head turned; a leg bent by its IK
-control), as Blender's screen.screenshot writes them."""
+operator), binds it again from the sidebar's button (clicked, so Blender offers the redo
+panel, opened by a click too), then captures the window with the redo panel, the bbw
+sidebar tab and the "bbw report" text block, and the robot posed (an arm, the spine, the
+head turned; a leg bent by its IK control), as Blender's screen.screenshot writes them.
+The clicks go where the regions are in a 1600x1000 window of Blender 3.4's default layout."""
 import os
 import sys
 
@@ -88,6 +90,24 @@ def step(n=[0]):
         win.event_simulate(type="LEFTMOUSE", value="RELEASE", x=x, y=y)
         return 1.0
     if n[0] == 3:
+        # The redo panel: the operator started from the UI (the sidebar's button, clicked),
+        # so Blender keeps it as the last operation to adjust.
+        ui = next(r for r in area.regions if r.type == "UI")
+        x, y = ui.x + ui.width // 2, ui.y + ui.height - 227
+        win.event_simulate(type="MOUSEMOVE", value="NOTHING", x=x, y=y)
+        win.event_simulate(type="LEFTMOUSE", value="PRESS", x=x, y=y)
+        win.event_simulate(type="LEFTMOUSE", value="RELEASE", x=x, y=y)
+        return 8.0
+    if n[0] == 4:  # open the (collapsed) Adjust Last Operation panel
+        # (its region reports no size from Python: its header's place, found on the picture,
+        # 18 px above the bottom of the view's regions, at its left)
+        ui = next(r for r in area.regions if r.type == "UI")  # its bottom: the view's
+        x, y = area.x + 110, ui.y + 18
+        win.event_simulate(type="MOUSEMOVE", value="NOTHING", x=x, y=y)
+        win.event_simulate(type="LEFTMOUSE", value="PRESS", x=x, y=y)
+        win.event_simulate(type="LEFTMOUSE", value="RELEASE", x=x, y=y)
+        return 1.0
+    if n[0] == 5:
         shoot("panel.png")
         # Posed: FK bones turned, a leg bent by moving its IK control.
         for name, rot in (("upper_arm.L", (0.0, 0.5, 0.7)), ("forearm.L", (0.0, 0.0, 0.8)),
