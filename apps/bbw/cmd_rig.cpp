@@ -263,10 +263,20 @@ int run_bench_rig(const BenchRigArgs& a) {
     long count = 0, rows = 0, over = 0;
     size_t worst_part = 0;
     Eigen::Index worst_v = 0, worst_g = 0;
+    // The mean over the weight functions the character path bound (a joint it left at
+    // weight 0, e.g. an end marker outside the skin, would only add zeros).
+    const Eigen::Index G = cw.W.empty() ? 0 : cw.W[0].cols();
+    Eigen::Index bound_functions = 0;
+    for (Eigen::Index g = 0; g < G; ++g) {
+      bool any = false;
+      for (size_t p = 0; p < cw.W.size() && !any; ++p)
+        any = cw.W[p].col(g).maxCoeff() > 0.0 || ref.W[p].col(g).maxCoeff() > 0.0;
+      bound_functions += any;
+    }
     for (size_t p = 0; p < cw.W.size(); ++p) {
       const Eigen::MatrixXd D = (cw.W[p] - ref.W[p]).cwiseAbs();
       sum += D.sum();
-      count += D.size();
+      count += D.rows() * bound_functions;
       for (Eigen::Index v = 0; v < D.rows(); ++v) {
         Eigen::Index g = 0;
         const double m = D.row(v).maxCoeff(&g);
@@ -306,6 +316,7 @@ int run_bench_rig(const BenchRigArgs& a) {
     j["quality"] = {{"reference_elements", ref.domain.domain.T.rows()},
                     {"reference_s", t_ref},
                     {"mean_abs_dw", mean},
+                    {"bound_functions", bound_functions},
                     {"mean_vertex_max_dw", mean_vmax},
                     {"fraction_over_0_05", static_cast<double>(over) / std::max(1L, rows)},
                     {"max_dw", worst},
