@@ -112,7 +112,7 @@ int run_rig(const RigArgs& a) {
   std::fprintf(stderr, "bbw rig: %s\n", res.brief_report().c_str());
   GltfRigWriteReport wr;
   double t_write = 0.0;
-  if (res.ok()) {
+  if (res.usable()) {
     const Clock::time_point tw = Clock::now();
     GltfRigWriteOptions wo;
     wo.influences = a.influences;
@@ -131,7 +131,7 @@ int run_rig(const RigArgs& a) {
     nlohmann::json j =
         report_json(D.V, D.T, cw.domain.handles, cw.bc, a.options, res, std::move(names));
     j["input"] = a.input;
-    j["output"] = res.ok() ? a.output : "";
+    j["output"] = res.usable() ? a.output : "";
     j["meshing"] = meshing_json(cw.domain.report);
     j["joints"] = joints_json(rig);
     j["joint_mapping_notes"] = rig.notes;
@@ -153,11 +153,12 @@ int run_rig(const RigArgs& a) {
     write_file_atomic(a.report, j.dump(2) + "\n");
   }
   if (!res.ok()) {
-    std::fprintf(stderr,
-                 "bbw rig: error: the solver did not certify the weights (status %s, KKT %.3g > "
-                 "tol %.3g); %s not written\n",
-                 to_string(res.status), res.kkt, a.options.tol, a.output.c_str());
-    return kNotConverged;
+    const std::string why = res.shortfall(a.options.accuracy, a.options.tol);
+    if (!res.usable()) {
+      std::fprintf(stderr, "bbw rig: error: %s; %s not written\n", why.c_str(), a.output.c_str());
+      return kNotConverged;
+    }
+    std::fprintf(stderr, "bbw rig: warning: %s; writing them\n", why.c_str());
   }
   for (const std::string& n : wr.notes) std::fprintf(stderr, "bbw rig: %s\n", n.c_str());
   std::fprintf(stderr, "bbw rig: wrote %s (%d influences per vertex, %ld vertices)\n",

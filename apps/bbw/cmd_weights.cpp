@@ -53,11 +53,13 @@ bool stopped_by_user(const BbwResult& res, const std::string& output) {
 bool certified(const BbwResult& res, const WeightsArgs& a) {
   std::fprintf(stderr, "bbw weights: %s\n", res.brief_report().c_str());
   if (res.ok()) return true;
-  std::fprintf(stderr,
-               "bbw weights: error: the solver did not certify the weights (status %s, error "
-               "bound %.3g, accuracy %.3g; KKT %.3g, tol %.3g); %s not written\n",
-               to_string(res.status), res.error_bound, a.options.accuracy, res.kkt, a.options.tol,
-               a.output.c_str());
+  const std::string why = res.shortfall(a.options.accuracy, a.options.tol);
+  if (res.usable()) {
+    std::fprintf(stderr, "bbw weights: warning: %s; writing them to %s\n", why.c_str(),
+                 a.output.c_str());
+    return true;
+  }
+  std::fprintf(stderr, "bbw weights: error: %s; %s not written\n", why.c_str(), a.output.c_str());
   return false;
 }
 

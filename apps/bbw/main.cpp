@@ -69,6 +69,10 @@ void add_solver_options(CLI::App* app, BbwOptions& opt, std::string& normalize,
       ->check(CLI::NonNegativeNumber)
       ->capture_default_str()
       ->group(kAdvanced);
+  app->add_flag("--tight-bound", opt.tight_bounds,
+                "certify every handle whose bound is above 1e-5 through a few exact steps, "
+                "bringing the bound near the true error (up to 5 factorisations a handle)")
+      ->group(kAdvanced);
   app->add_option("--local-rings", opt.local_rings,
                   "exact phase: iterations whose changes lie within this many rings of a small "
                   "region solve on it alone (0: every iteration on the whole free set)")

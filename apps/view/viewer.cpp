@@ -783,13 +783,10 @@ void Viewer::start_compute() {
       r.messages.push_back(weights_brief(res));
       if (res.status == SolveStatus::cancelled) {
         r.error = "cancelled";
-      } else if (!res.ok()) {
-        char buf[200];
-        std::snprintf(buf, sizeof buf,
-                      "the solver did not certify the weights (status %s, KKT %.3g > tol %.3g)",
-                      to_string(res.status), res.kkt, opt.tol);
-        r.error = buf;
+      } else if (!res.usable()) {
+        r.error = res.shortfall(opt.accuracy, opt.tol);
       } else {
+        if (!res.ok()) r.messages.push_back(res.shortfall(opt.accuracy, opt.tol));
         r.ok = true;
       }
     } catch (const std::exception& ex) {

@@ -106,6 +106,14 @@ struct KktScale {
                                        const Eigen::MatrixXd& R, const KktScale& kkt_scale,
                                        const BoxQpOptions& options);
 
+// The same from a start (#n by #k, e.g. an earlier solution, to be taken further): each
+// column's exact phase starts with the labels it gives (at 0 where it is at most a
+// hundredth of the accuracy, or of tol without one; at 1 where it is at least 1; free
+// elsewhere), without ADMM or the unconstrained solve.
+[[nodiscard]] BoxQpResult solve_box_qp(const Eigen::SparseMatrix<double>& A,
+                                       const Eigen::MatrixXd& R, const KktScale& kkt_scale,
+                                       const BoxQpOptions& options, const Eigen::MatrixXd& start);
+
 // The unconstrained solutions A^-1 R with one factorisation (the baseline the speed of
 // solve_box_qp is measured against). Throws Error when A is not positive definite.
 Eigen::MatrixXd solve_unconstrained(const Eigen::SparseMatrix<double>& A, const Eigen::MatrixXd& R);

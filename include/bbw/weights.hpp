@@ -28,10 +28,10 @@ using ProgressFn = std::function<bool(double fraction, const char* stage)>;
 
 struct BbwOptions {
   Normalize normalize = Normalize::divide;
-  // Stopping (docs/certificate.md): a handle converges once its certified error bound
-  // (HandleReport::error_bound, max_i |w_i - w*_i|) is at most `accuracy` and, when tol > 0,
-  // its KKT relative residual (kkt_residual) is at most `tol`. 0 turns a criterion off; at
-  // least one must be on.
+  // Stopping (docs/certificate.md): a handle converges once the certified error bound of
+  // its returned weights (HandleReport::output_error_bound, max_i |W_i - W*_i|, after
+  // normalisation) is at most `accuracy` and, when tol > 0, its KKT relative residual
+  // (kkt_residual) is at most `tol`. 0 turns a criterion off; at least one must be on.
   double accuracy = 1e-5;
   double tol = 0.0;
   int max_iter = 200;  // active-set iterations per handle
@@ -41,7 +41,7 @@ struct BbwOptions {
   // stops once its max |x - z| <= admm_tol. 0 starts from the unconstrained solution.
   // (How the defaults were chosen: docs/performance-history.md.)
   int admm_iterations = 600;
-  // 0: automatic (automatic_admm_tol: 1e-7 on tets, 1e-5 on triangles).
+  // 0: automatic (automatic_admm_tol: 1e-7 on tets, 1e-5 on triangles, at accuracy 1e-5).
   double admm_tol = 0.0;
   // How ADMM runs: handles in batches, one a worker while more than 8 are live, the other
   // workers starting the exact phase of the handles done (each batch solving with the
@@ -56,6 +56,11 @@ struct BbwOptions {
   // around them, in a small part of the free set solves on that region alone, holding the
   // other values (0: every iteration factorises the whole free set).
   int local_rings = 1;
+  // A handle whose bound is above 1e-5 is certified through a few exact steps from its
+  // weights, which bring the bound close to the true error (docs/certificate.md) at up to 5
+  // factorisations each. Always when true; otherwise only for a handle whose bound is
+  // above `accuracy` (one that did not converge).
+  bool tight_bounds = false;
   // Bytes the solve may allocate (0: no limit): before factorising, bbw() estimates its
   // peak from the symbolic analysis and throws ResourceLimit with the estimate when it is
   // larger, instead of being killed by the system later.
@@ -71,7 +76,8 @@ struct BbwOptions {
 // of simplices with `simplex_vertices` corners (3: triangles, 4: tets) and `free_vertices`
 // unknowns (the rules are those documented at the options).
 double automatic_admm_rho_scale(int simplex_vertices, double free_vertices);
-double automatic_admm_tol(int simplex_vertices);
+// At an accuracy above 1e-5 the tolerance grows with the square root of accuracy / 1e-5.
+double automatic_admm_tol(int simplex_vertices, double accuracy = 1e-5);
 
 enum class SolveStatus {
   converged,          // error bound <= accuracy and KKT residual <= tol (those that are on)
@@ -116,6 +122,9 @@ struct BbwResult {
   SolveStatus status = SolveStatus::converged;  // worst over handles
   double kkt = 0.0;                             // max KKT residual over handles
   double error_bound = INFINITY;  // max over handles of output_error_bound: |W - W*| <= this
+  // The accuracy the per-handle QPs were solved to: `accuracy`, or for divide the lower one
+  // that brings the normalised weights' bound to `accuracy`.
+  double raw_accuracy = 0.0;
   double lambda_min_bound = 0.0;  // certified lower bound on lambda_min(Q_ff) the bounds use
   double partition_error = 0.0;   // max |sum_j W(i,j) - 1|
   BbwTimings timings;
@@ -125,6 +134,16 @@ struct BbwResult {
   double admm_tol = 0.0;         // the ADMM stopping tolerance used (0: no ADMM)
   double memory_estimate = 0.0;  // estimated peak bytes of the solve (see max_memory)
   bool ok() const { return status == SolveStatus::converged; }
+  // Weights worth returning though not certified to the asked accuracy: stopped by max_iter
+  // or time_limit with every bound at most kUsableError (1/255, an 8-bit weight's step).
+  // ok() implies usable(). The layers write such weights, saying how far they are from
+  // what was asked (shortfall), rather than nothing after a long wait.
+  static constexpr double kUsableError = 1.0 / 255.0;
+  bool usable() const;
+  // In words about the weights, why they fall short of `accuracy` (and `tol`, when > 0), e.g.
+  // "the weights are certified to within 3.0e-04 of the exact ones, 30x the asked 1.0e-05
+  // (stopped at the iteration limit)". Empty when ok().
+  std::string shortfall(double accuracy, double tol) const;
   // One line for a CLI, e.g. "converged: 20 weights on 5000 vertices, max error <= 8.1e-06
   // (certified), max KKT 3.1e-10, max 41 iterations, 1.2 s".
   std::string brief_report() const;

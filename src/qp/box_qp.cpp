@@ -734,11 +734,11 @@ double BoxQpOptions::admm_penalty(const Eigen::SparseMatrix<double>& A) const {
   return admm_rho > 0.0 ? admm_rho : admm_rho_scale * A.diagonal().mean();
 }
 
-BoxQpResult solve_box_qp(const Eigen::SparseMatrix<double>& A, const Eigen::MatrixXd& R,
-                         const KktScale& kkt_scale, const BoxQpOptions& opt) {
-  if (std::string why; !opt.is_valid(&why)) throw InvalidInput("solve_box_qp: " + why);
-  const int n = static_cast<int>(A.rows());
-  const int k = static_cast<int>(R.cols());
+namespace {
+
+void check_sizes(const Eigen::SparseMatrix<double>& A, const Eigen::MatrixXd& R,
+                 const KktScale& kkt_scale) {
+  const Eigen::Index n = A.rows(), k = R.cols();
   if (A.cols() != n || R.rows() != n ||
       (kkt_scale.S.rows() > 0 &&
        (kkt_scale.S.cols() != n || kkt_scale.s0.rows() != kkt_scale.S.rows() ||
@@ -746,6 +746,15 @@ BoxQpResult solve_box_qp(const Eigen::SparseMatrix<double>& A, const Eigen::Matr
       (kkt_scale.c.size() > 0 &&
        (kkt_scale.c.rows() != kkt_scale.S.rows() || kkt_scale.c.cols() != k)))
     throw Error("solve_box_qp: inconsistent sizes");
+}
+
+// Both entry points: from `start` when given (labels read from it), else from ADMM's
+// prediction or the unconstrained solution.
+BoxQpResult solve(const Eigen::SparseMatrix<double>& A, const Eigen::MatrixXd& R,
+                  const KktScale& kkt_scale, const BoxQpOptions& opt,
+                  const Eigen::MatrixXd* start) {
+  const int n = static_cast<int>(A.rows());
+  const int k = static_cast<int>(R.cols());
   BoxQpResult res;
   res.X.resize(n, k);
   res.columns.resize(k);
@@ -806,7 +815,18 @@ BoxQpResult solve_box_qp(const Eigen::SparseMatrix<double>& A, const Eigen::Matr
   std::vector<std::unique_ptr<detail::SolveContext>> cert_contexts(res.threads);
   for (auto& c : cert_contexts) c = std::make_unique<detail::SolveContext>();
   const Problem P{A, diag, perm, Aperm, kkt_scale, cert};
-  {
+  // Weights below a hundredth of the asked accuracy start at 0: they move the bound about
+  // as much, and leaving them out keeps each factorisation to the function's support (the
+  // certificate releases any that matter).
+  const double tail = 0.01 * (opt.accuracy > 0.0 ? opt.accuracy : opt.tol);
+  if (start) {
+    X0 = *start;
+    for (int j = 0; j < k; ++j)
+      for (int i = 0; i < n; ++i) {
+        if (X0(i, j) <= tail) state0[j][i] = kLower;
+        if (X0(i, j) >= 1.0) state0[j][i] = kUpper;
+      }
+  } else {
     detail::CholmodFactor f;
     auto to_perm = [&](const Eigen::MatrixXd& M) {
       Eigen::MatrixXd B(n, M.cols());
@@ -848,8 +868,7 @@ BoxQpResult solve_box_qp(const Eigen::SparseMatrix<double>& A, const Eigen::Matr
       // predicted weight is below 1% of the tolerance: so small a weight moves the relative
       // KKT residual by about as much, so the exact phase leaves the far tail (a third of
       // the free vertices on the hand, 1e-30..1e-10) out of its factorisations; the
-      // certificate still decides, and releases any that matter.
-      const double tail = 0.01 * (opt.accuracy > 0.0 ? opt.accuracy : opt.tol);
+      // certificate still decides, and releases any that matter (`tail`).
       auto label = [&](int j) {
         for (int q = 0; q < n; ++q) {
           const int i = perm[q];
@@ -950,6 +969,25 @@ BoxQpResult solve_box_qp(const Eigen::SparseMatrix<double>& A, const Eigen::Matr
   if (old_blas > 0) detail::set_blas_threads(old_blas);
   res.seconds_active_set = seconds_since(t0);
   return res;
+}
+
+}  // namespace
+
+BoxQpResult solve_box_qp(const Eigen::SparseMatrix<double>& A, const Eigen::MatrixXd& R,
+                         const KktScale& kkt_scale, const BoxQpOptions& opt) {
+  if (std::string why; !opt.is_valid(&why)) throw InvalidInput("solve_box_qp: " + why);
+  check_sizes(A, R, kkt_scale);
+  return solve(A, R, kkt_scale, opt, nullptr);
+}
+
+BoxQpResult solve_box_qp(const Eigen::SparseMatrix<double>& A, const Eigen::MatrixXd& R,
+                         const KktScale& kkt_scale, const BoxQpOptions& opt,
+                         const Eigen::MatrixXd& start) {
+  if (std::string why; !opt.is_valid(&why)) throw InvalidInput("solve_box_qp: " + why);
+  check_sizes(A, R, kkt_scale);
+  if (start.rows() != A.rows() || start.cols() != R.cols())
+    throw Error("solve_box_qp: the start is not #n by #k");
+  return solve(A, R, kkt_scale, opt, &start);
 }
 
 }  // namespace bbw

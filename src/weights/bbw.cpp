@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <limits>
 #include <numeric>
 #include <sstream>
@@ -163,8 +164,11 @@ double automatic_admm_rho_scale(int simplex_vertices, double free_vertices) {
   return base;
 }
 
-double automatic_admm_tol(int simplex_vertices) {
-  return simplex_vertices == 4 ? 1e-7 : 1e-5;
+double automatic_admm_tol(int simplex_vertices, double accuracy) {
+  // A looser accuracy needs a less exact prediction: the square root of its ratio to 1e-5
+  // keeps the exact phase about as short (measured on the hand at 1e-3).
+  const double base = simplex_vertices == 4 ? 1e-7 : 1e-5;
+  return accuracy > 1e-5 ? base * std::sqrt(accuracy / 1e-5) : base;
 }
 
 bool BbwOptions::is_valid(std::string* why) const {
@@ -208,6 +212,35 @@ std::string BbwResult::brief_report() const {
   os.precision(3);
   os << ", " << timings.total << " s";
   return os.str();
+}
+
+bool BbwResult::usable() const {
+  if (ok()) return true;
+  return (status == SolveStatus::max_iterations || status == SolveStatus::time_limit) &&
+         error_bound <= kUsableError;
+}
+
+std::string BbwResult::shortfall(double accuracy, double tol) const {
+  if (ok()) return "";
+  const char* why = status == SolveStatus::max_iterations ? "stopped at the iteration limit"
+                    : status == SolveStatus::time_limit   ? "stopped at the time limit"
+                    : status == SolveStatus::cancelled    ? "cancelled"
+                                                          : "a factorisation failed";
+  char buf[320];
+  if (!std::isfinite(error_bound)) {
+    std::snprintf(buf, sizeof buf, "no error bound could be certified for the weights (%s)", why);
+  } else if (accuracy > 0.0 && error_bound > accuracy) {
+    std::snprintf(buf, sizeof buf,
+                  "the weights are certified to within %.2e of the exact ones, %.3gx the asked "
+                  "%.2e (%s)",
+                  error_bound, error_bound / accuracy, accuracy, why);
+  } else {
+    std::snprintf(buf, sizeof buf,
+                  "the weights are certified to within %.2e of the exact ones, but their KKT "
+                  "residual %.2e is above the asked %.2e (%s)",
+                  error_bound, kkt, tol, why);
+  }
+  return buf;
 }
 
 double kkt_residual(const Eigen::SparseMatrix<double>& Q, const Eigen::VectorXd& w,
@@ -284,6 +317,35 @@ UnconstrainedResult biharmonic_unconstrained(const Eigen::MatrixXd& V, const Eig
   return res;
 }
 
+namespace {
+
+// Bounds of the normalised weights (docs/certificate.md): with e_j the raw bounds (0 at
+// constrained vertices), E = sum_k e_k and s = sum_k w_k at a vertex,
+//   |w_j / s - w*_j / s*| <= (e_j + (w_j / s) E) / (s - E)   when s > E,
+// plus the rounding of the sum and the division. W #V by #W raw weights.
+std::vector<double> divide_bounds(const Eigen::MatrixXd& W, const std::vector<HandleReport>& h,
+                                  const std::vector<char>& fixed) {
+  const int k = static_cast<int>(W.cols());
+  double E = 0.0;
+  for (int j = 0; j < k; ++j) E += h[j].error_bound;
+  E *= 1.0 + 2.0 * k * std::numeric_limits<double>::epsilon();
+  std::vector<double> out(k, 0.0);
+  const double round = 2.0 * (k + 2) * std::numeric_limits<double>::epsilon();
+  for (Eigen::Index v = 0; v < W.rows(); ++v) {
+    const double s = W.row(v).sum();
+    const double Ev = fixed[v] ? 0.0 : E;
+    for (int j = 0; j < k; ++j) {
+      const double ej = fixed[v] ? 0.0 : h[j].error_bound;
+      const double q = s > 0.0 ? W(v, j) / s : 0.0;
+      const double bound = s > Ev ? (ej + q * Ev) / (s - Ev) * (1.0 + round) + round * q : INFINITY;
+      out[j] = std::max(out[j], bound);
+    }
+  }
+  return out;
+}
+
+}  // namespace
+
 BbwResult bbw(const Eigen::MatrixXd& V, const Eigen::MatrixXi& T, const Eigen::VectorXi& b,
               const Eigen::MatrixXd& bc, const BbwOptions& opt) {
   const auto t_start = Clock::now();
@@ -344,16 +406,54 @@ BbwResult bbw(const Eigen::MatrixXd& V, const Eigen::MatrixXi& T, const Eigen::V
             ? opt.admm_rho_scale
             : automatic_admm_rho_scale(corners, static_cast<double>(free_ids.size()));
     qo.local_rings = opt.local_rings;
-    qo.admm_tol = opt.admm_tol > 0.0 ? opt.admm_tol : automatic_admm_tol(corners);
+    qo.admm_tol = opt.admm_tol > 0.0 ? opt.admm_tol : automatic_admm_tol(corners, opt.accuracy);
+    // Certificate steps (up to 5 factorisations a handle) only where a handle's bound is
+    // above what was asked, unless tight bounds are asked for.
+    if (!opt.tight_bounds) qo.tighten_above = std::max(qo.tighten_above, opt.accuracy);
     qo.admm_parallel_columns = opt.admm_layout == BbwOptions::AdmmLayout::thread_groups;
     qo.cancel = &cancel;
     qo.columns_done = &done;
     qo.max_memory = solver_memory;
     KktScale scale{blocks.Qbf, blocks.Qbb * bc, bc};
     const Eigen::MatrixXd R = -(blocks.Qfb * bc);
+    // `accuracy` bounds the weights returned. For divide their bound is about (1 + #W)
+    // times the raw ones (each normalised weight carries every handle's error through the
+    // sum), so the raw solves aim that much lower, and go further from where they stopped
+    // (a few more exact steps, no new prediction) while the normalised bound is still above.
+    const bool divide = opt.normalize == Normalize::divide && opt.accuracy > 0.0;
+    if (divide) qo.accuracy = 0.9 * opt.accuracy / (1.0 + k);
     BoxQpResult qr;
-    with_progress(opt.progress, opt.time_limit, t_start, done, k, cancel, timed_out, "weights",
-                  [&] { qr = solve_box_qp(blocks.Qff, R, scale, qo); });
+    with_progress(
+        opt.progress, opt.time_limit, t_start, done, k, cancel, timed_out, "weights", [&] {
+          qr = solve_box_qp(blocks.Qff, R, scale, qo);
+          for (int round = 0; divide && round < 2 && !cancel; ++round) {
+            Eigen::MatrixXd W = res.W;
+            for (size_t q = 0; q < free_ids.size(); ++q) W.row(free_ids[q]) = qr.X.row(q);
+            const std::vector<double> out = divide_bounds(W, qr.columns, fixed);
+            const double worst_out = *std::max_element(out.begin(), out.end());
+            bool all_converged = true;
+            for (const HandleReport& h : qr.columns)
+              all_converged = all_converged && h.status == SolveStatus::converged;
+            if (!(worst_out > opt.accuracy) || !all_converged) break;
+            BoxQpOptions more = qo;
+            more.accuracy *= std::isfinite(worst_out) ? 0.8 * opt.accuracy / worst_out : 0.1;
+            more.columns_done = nullptr;
+            qo.accuracy = more.accuracy;
+            BoxQpResult next = solve_box_qp(blocks.Qff, R, scale, more, qr.X);
+            for (int j = 0; j < k; ++j) {
+              next.columns[j].iterations += qr.columns[j].iterations;
+              next.columns[j].local_iterations += qr.columns[j].local_iterations;
+              next.columns[j].seconds += qr.columns[j].seconds;
+            }
+            next.seconds_analyse += qr.seconds_analyse;
+            next.seconds_certify += qr.seconds_certify;
+            next.seconds_warm += qr.seconds_warm;
+            next.seconds_active_set += qr.seconds_active_set;
+            next.admm_iterations = qr.admm_iterations;
+            qr = std::move(next);
+          }
+        });
+    res.raw_accuracy = qo.accuracy;
     for (size_t q = 0; q < free_ids.size(); ++q) res.W.row(free_ids[q]) = qr.X.row(q);
     res.handles = qr.columns;
     res.lambda_min_bound = qr.lambda_min_bound;
@@ -375,34 +475,22 @@ BbwResult bbw(const Eigen::MatrixXd& V, const Eigen::MatrixXi& T, const Eigen::V
       SolveStatus s = res.handles[j].status;
       if (s == SolveStatus::converged &&
           ((opt.tol > 0.0 && res.handles[j].kkt > opt.tol) ||
-           (opt.accuracy > 0.0 && !(res.handles[j].error_bound <= opt.accuracy))))
+           (opt.accuracy > 0.0 && !(res.handles[j].error_bound <= qo.accuracy))))
         s = SolveStatus::max_iterations;
       res.handles[j].status = s;
       res.status = worst(res.status, s);
       res.kkt = std::max(res.kkt, res.handles[j].kkt);
     }
     if (opt.normalize == Normalize::divide) {
-      // Bounds of the normalised weights (docs/certificate.md): with e_j the raw bounds
-      // (0 at constrained vertices), E = sum_k e_k and s = sum_k w_k at a vertex,
-      //   |w_j / s - w*_j / s*| <= (e_j + (w_j / s) E) / (s - E)   when s > E,
-      // plus the rounding of the sum and the division.
-      double E = 0.0;
-      for (int j = 0; j < k; ++j) E += res.handles[j].error_bound;
-      E *= 1.0 + 2.0 * k * std::numeric_limits<double>::epsilon();
-      std::vector<double> out(k, 0.0);
-      const double round = 2.0 * (k + 2) * std::numeric_limits<double>::epsilon();
-      for (int v = 0; v < nv; ++v) {
-        const double s = res.W.row(v).sum();
-        const double Ev = fixed[v] ? 0.0 : E;
-        for (int j = 0; j < k; ++j) {
-          const double ej = fixed[v] ? 0.0 : res.handles[j].error_bound;
-          const double q = s > 0.0 ? res.W(v, j) / s : 0.0;
-          const double bound =
-              s > Ev ? (ej + q * Ev) / (s - Ev) * (1.0 + round) + round * q : INFINITY;
-          out[j] = std::max(out[j], bound);
+      const std::vector<double> out = divide_bounds(res.W, res.handles, fixed);
+      for (int j = 0; j < k; ++j) {
+        res.handles[j].output_error_bound = out[j];
+        if (opt.accuracy > 0.0 && !(out[j] <= opt.accuracy) &&
+            res.handles[j].status == SolveStatus::converged) {
+          res.handles[j].status = SolveStatus::max_iterations;
+          res.status = worst(res.status, SolveStatus::max_iterations);
         }
       }
-      for (int j = 0; j < k; ++j) res.handles[j].output_error_bound = out[j];
       for (int v = 0; v < nv; ++v) {
         const double s = res.W.row(v).sum();
         if (!(s > 0.0)) {

@@ -32,6 +32,7 @@ std::string weights_report_json(const WeightsReportInput& in, const BbwOptions& 
   // Certified: max |W - W*| <= error_bound (null where none could be certified).
   auto finite_or_null = [](double v) { return std::isfinite(v) ? json(v) : json(nullptr); };
   j["error_bound"] = finite_or_null(res.error_bound);
+  j["raw_accuracy"] = res.raw_accuracy;  // what the per-handle QPs were solved to
   j["lambda_min_bound"] = res.lambda_min_bound;
   j["partition_error"] = res.partition_error;
   j["memory_estimate_bytes"] = res.memory_estimate;

@@ -158,6 +158,8 @@ TEST(Bbw, AutomaticAdmmSettings) {
   EXPECT_GT(bbw::automatic_admm_rho_scale(4, 8001.0), 0.999 * 3e-3);
   EXPECT_EQ(bbw::automatic_admm_tol(3), 1e-5);
   EXPECT_EQ(bbw::automatic_admm_tol(4), 1e-7);
+  EXPECT_NEAR(bbw::automatic_admm_tol(4, 1e-3), 1e-6, 1e-20);
+  EXPECT_EQ(bbw::automatic_admm_tol(4, 1e-7), 1e-7);
   for (const char* name : {"bar", "bar3d"}) {
     SCOPED_TRACE(name);
     const bbw::Example ex = bbw::make_example(name);

@@ -123,6 +123,7 @@ Stats check_case(const Case& c) {
       opt.tol = 0.0;
       opt.admm_iterations = s.admm;
       opt.max_iter = s.max_iter;
+      opt.tight_bounds = true;
       const bbw::BbwResult r = bbw::bbw(c.V, c.T, bc.b, bc.bc, opt);
       const Eigen::MatrixXd& R = n == Normalize::none ? ref.W : ref_div;
       double max_bound = 0.0;
