@@ -122,6 +122,20 @@ TEST_F(Cli, NotConvergedExitsThreeWithoutWeights) {
   EXPECT_TRUE(fs::exists(p("r.json")));
 }
 
+// Stopped by the iteration cap with weights certified within an 8-bit step: they are
+// written, and the warning says how far they are from what was asked.
+TEST_F(Cli, ShortOfTheAccuracyButUsableIsWrittenWithAWarning) {
+  const CliRun r = run_bbw("weights " + p("bar.obj") + " " + p("bar.tgf") + " -o " + p("W.dmat") +
+                               " --accuracy 1e-14 --max-iter 3 --normalize none",
+                           dir_);
+  EXPECT_EQ(r.code, 0) << r.err;
+  EXPECT_TRUE(fs::exists(p("W.dmat")));
+  EXPECT_NE(r.err.find("warning: the weights are certified to within"), std::string::npos)
+      << r.err;
+  EXPECT_NE(r.err.find("the asked 1.00e-14 (stopped at the iteration limit)"), std::string::npos)
+      << r.err;
+}
+
 TEST_F(Cli, UsageErrorExitsOne) {
   EXPECT_EQ(run_bbw("weights", dir_).code, 1);
   EXPECT_EQ(run_bbw("frobnicate", dir_).code, 1);

@@ -86,6 +86,101 @@ TEST(Bbw, RawWeightsAreCertifiedOnTheGingerbread) {
   expect_certified(s);
 }
 
+// `accuracy` bounds the weights returned: for divide, the normalised ones (each carries
+// every handle's error through the sum, so the raw QPs are solved further). On the
+// gingerbread (10 handles) and the 3D bar the summary bound is at most the accuracy, the
+// raw QPs went below it, and the normalised weights are within their bound of the
+// normalised exact ones (a reference solved to 1e-10).
+TEST(Bbw, DivideOutputBoundIsAtMostTheAccuracy) {
+  for (const char* name : {"gingerbread", "bar3d"}) {
+    SCOPED_TRACE(name);
+    const bbw::Example ex = bbw::make_example(name);
+    const auto bc = bbw::boundary_conditions(ex.V, ex.T, ex.H);
+    bbw::BbwOptions opt;  // divide, accuracy 1e-5
+    const bbw::BbwResult r = bbw::bbw(ex.V, ex.T, bc.b, bc.bc, opt);
+    ASSERT_TRUE(r.ok()) << r.brief_report();
+    EXPECT_LE(r.error_bound, opt.accuracy);
+    EXPECT_LT(r.raw_accuracy, opt.accuracy / 2.0);
+    for (const bbw::HandleReport& h : r.handles) {
+      EXPECT_LE(h.output_error_bound, opt.accuracy);
+      EXPECT_LE(h.error_bound, r.raw_accuracy);
+    }
+    bbw::BbwOptions ref_opt;
+    ref_opt.accuracy = 1e-10;
+    ref_opt.max_iter = 400;
+    const bbw::BbwResult ref = bbw::bbw(ex.V, ex.T, bc.b, bc.bc, ref_opt);
+    ASSERT_TRUE(ref.ok()) << ref.brief_report();
+    for (Eigen::Index j = 0; j < r.W.cols(); ++j)
+      EXPECT_LE((r.W.col(j) - ref.W.col(j)).cwiseAbs().maxCoeff(),
+                r.handles[j].output_error_bound + ref.handles[j].output_error_bound);
+    // none: the raw QPs themselves are solved to the accuracy.
+    opt.normalize = Normalize::none;
+    const bbw::BbwResult raw = bbw::bbw(ex.V, ex.T, bc.b, bc.bc, opt);
+    ASSERT_TRUE(raw.ok()) << raw.brief_report();
+    EXPECT_EQ(raw.raw_accuracy, opt.accuracy);
+    EXPECT_LE(raw.error_bound, opt.accuracy);
+  }
+}
+
+// A looser accuracy asks for less work, counted (not timed): no more ADMM iterations, no
+// more exact ones, and no certificate steps on handles that met it, unless tight bounds are
+// asked for (then every bound above 1e-5 is tightened).
+TEST(Bbw, LooserAccuracyDoesLessWork) {
+  const bbw::Example ex = bbw::make_example("bar3d");
+  const auto bc = bbw::boundary_conditions(ex.V, ex.T, ex.H);
+  bbw::BbwOptions opt;
+  opt.normalize = Normalize::none;
+  const bbw::BbwResult fine = bbw::bbw(ex.V, ex.T, bc.b, bc.bc, opt);
+  opt.accuracy = 1e-3;
+  const bbw::BbwResult loose = bbw::bbw(ex.V, ex.T, bc.b, bc.bc, opt);
+  ASSERT_TRUE(fine.ok() && loose.ok()) << fine.brief_report() << " / " << loose.brief_report();
+  EXPECT_LE(loose.admm_iterations, fine.admm_iterations);
+  EXPECT_GT(loose.admm_tol, fine.admm_tol);
+  int fine_its = 0, loose_its = 0, tight_steps = 0;
+  for (const auto& h : fine.handles) fine_its += h.iterations;
+  for (const auto& h : loose.handles) {
+    loose_its += h.iterations;
+    EXPECT_EQ(h.certificate_steps, 0);
+  }
+  EXPECT_LE(loose_its, fine_its);
+  opt.tight_bounds = true;
+  const bbw::BbwResult tight = bbw::bbw(ex.V, ex.T, bc.b, bc.bc, opt);
+  ASSERT_TRUE(tight.ok()) << tight.brief_report();
+  for (const auto& h : tight.handles) tight_steps += h.certificate_steps;
+  EXPECT_GT(tight_steps, 0);
+  EXPECT_LE(tight.error_bound, loose.error_bound);
+}
+
+// Weights that fall short of the asked accuracy: usable (returned by the layers, with a
+// warning) only when stopped by a limit with a bound within an 8-bit step, and the message
+// talks about the weights.
+TEST(Bbw, UsableResultsAndTheirShortfall) {
+  bbw::BbwResult r;
+  EXPECT_TRUE(r.usable());
+  EXPECT_EQ(r.shortfall(1e-5, 0.0), "");
+  r.status = bbw::SolveStatus::max_iterations;
+  r.error_bound = 3e-4;
+  EXPECT_TRUE(r.usable());
+  const std::string m = r.shortfall(1e-5, 0.0);
+  EXPECT_NE(m.find("certified to within 3.00e-04"), std::string::npos) << m;
+  EXPECT_NE(m.find("30x the asked 1.00e-05"), std::string::npos) << m;
+  EXPECT_NE(m.find("iteration limit"), std::string::npos) << m;
+  r.status = bbw::SolveStatus::time_limit;
+  EXPECT_TRUE(r.usable());
+  EXPECT_NE(r.shortfall(1e-5, 0.0).find("time limit"), std::string::npos);
+  r.error_bound = 1e-2;  // above an 8-bit step
+  EXPECT_FALSE(r.usable());
+  r.error_bound = INFINITY;
+  EXPECT_FALSE(r.usable());
+  EXPECT_NE(r.shortfall(1e-5, 0.0).find("no error bound"), std::string::npos);
+  r.error_bound = 1e-6;
+  r.status = bbw::SolveStatus::cancelled;
+  EXPECT_FALSE(r.usable());
+  r.status = bbw::SolveStatus::max_iterations;
+  r.kkt = 1e-6;
+  EXPECT_NE(r.shortfall(1e-5, 1e-8).find("KKT residual 1.00e-06"), std::string::npos);
+}
+
 TEST(Bbw, ShapeAwareLegsDoNotShareInfluence) {
   // The two shins are close in space but far apart along the shape: the left shin's
   // weight at the right ankle must be tiny compared to its value nearby.
