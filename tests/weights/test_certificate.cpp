@@ -123,7 +123,10 @@ Stats check_case(const Case& c) {
       opt.tol = 0.0;
       opt.admm_iterations = s.admm;
       opt.max_iter = s.max_iter;
+      // The certificate steps' tightness is what is measured: the prediction as at 1e-5
+      // whatever the accuracy (a looser accuracy would loosen ADMM's tolerance too).
       opt.tight_bounds = true;
+      opt.admm_tol = bbw::automatic_admm_tol(static_cast<int>(c.T.cols()));
       const bbw::BbwResult r = bbw::bbw(c.V, c.T, bc.b, bc.bc, opt);
       const Eigen::MatrixXd& R = n == Normalize::none ? ref.W : ref_div;
       double max_bound = 0.0;
