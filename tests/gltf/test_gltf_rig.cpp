@@ -465,7 +465,9 @@ TEST(HeavyGltfRig, RigCommandOnTheCharacter) {
     for (const GltfPart& p : back.parts)
       for (Eigen::Index v = 0; v < p.V.rows(); ++v)
         for (Eigen::Index s = 0; s < p.W.cols(); ++s) {
-          if (p.J(v, s) == j) ASSERT_EQ(p.W(v, s), 0.0) << end << " " << p.name << " " << v;
+          if (p.J(v, s) == j) {
+            ASSERT_EQ(p.W(v, s), 0.0) << end << " " << p.name << " " << v;
+          }
         }
   }
   EXPECT_EQ(rep["joints"].size(), back.joints.size());
