@@ -247,8 +247,8 @@ class Job:
                                 if not any((W[:, j] > 0).any() for W in r["W"])]
             # The meshes to write, in self.meshes' order (the context meshes are not written).
             r["W"] = [r["W"][self._objects.index(o)] for o in self.meshes]
-            if not r["ok"]:
-                raise BindError(f"bbw: the solver did not certify the weights: {r['brief']}")
+            if not r["usable"]:
+                raise BindError(f"bbw: {r['shortfall']}; nothing was bound")
             W = r["W"]
             if self.influences > 0:
                 dev = 0.0
@@ -327,7 +327,8 @@ class Job:
                  + (f", {len(self.context_meshes)} other bound mesh"
                     f"{'es' if len(self.context_meshes) != 1 else ''} as context"
                     if self.context_meshes else "")
-                 + f" in {self.elapsed():.1f} s; {r['brief']}")
+                 + f" in {self.elapsed():.1f} s; {r['brief']}"
+                 + ("" if r["ok"] else f"; {r['shortfall']}, bound anyway"))
         details = {"meshes": [o.name for o in self.meshes], "weighted": counts,
                    "vertices": [len(o.data.vertices) for o in self.meshes],
                    "bones": self.bone_names, "weight_zero": unbound,

@@ -93,6 +93,8 @@ void bind_character(py::module_& m) {
         d["adaptations"] = ad;
         d["status"] = std::string(to_string(cw.result.status));
         d["ok"] = cw.result.ok();
+        d["usable"] = cw.result.usable();
+        d["shortfall"] = cw.result.shortfall(o.solve.accuracy, o.solve.tol);
         d["kkt"] = cw.result.kkt;
         d["error_bound"] = finite_or_none(cw.result.error_bound);
         d["brief"] = cw.result.brief_report();

@@ -299,7 +299,7 @@ Weights are computed in the bind pose, in the space the inverse bind matrices de
           } catch (const InvalidInput& e) {
             throw InvalidInput(input + ": " + e.what());
           }
-          if (cw.result.ok()) wr = write_gltf_rig(output, rig, cw.W, wo);
+          if (cw.result.usable()) wr = write_gltf_rig(output, rig, cw.W, wo);
         } catch (const Cancelled&) {
           pr.rethrow();
           throw;
@@ -307,7 +307,7 @@ Weights are computed in the bind pose, in the space the inverse bind matrices de
         pr.rethrow();
         py::dict d;
         d["input"] = input;
-        d["output"] = cw.result.ok() ? py::object(py::str(output)) : py::object(py::none());
+        d["output"] = cw.result.usable() ? py::object(py::str(output)) : py::object(py::none());
         d["rig"] = rig;
         py::list W;
         for (Eigen::MatrixXd& w : cw.W) W.append(py::cast(std::move(w)));
@@ -323,6 +323,8 @@ Weights are computed in the bind pose, in the space the inverse bind matrices de
         d["joint_mapping_notes"] = rig.notes;
         d["status"] = std::string(to_string(cw.result.status));
         d["ok"] = cw.result.ok();
+        d["usable"] = cw.result.usable();
+        d["shortfall"] = cw.result.shortfall(co.solve.accuracy, co.solve.tol);
         d["kkt"] = cw.result.kkt;
         d["error_bound"] = finite_or_none(cw.result.error_bound);
         d["brief"] = cw.result.brief_report();
@@ -337,7 +339,7 @@ Weights are computed in the bind pose, in the space the inverse bind matrices de
         so.progress = nullptr;
         d["report"] = weights_report(in, so, cw.result);
         d["meshing"] = meshing_report_dict(cw.domain.report);
-        d["written"] = cw.result.ok() ? py::object(write_report_dict(wr)) : py::object(py::none());
+        d["written"] = cw.result.usable() ? py::object(write_report_dict(wr)) : py::object(py::none());
         py::dict t;
         t["domain_s"] = cw.timings.domain;
         t["boundary_s"] = cw.timings.boundary;

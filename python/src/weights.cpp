@@ -140,12 +140,14 @@ void bind_weights(py::module_& m) {
   partition_error  max |sum_j W(i,j) - 1|
   handles    per-handle HandleReport (one for normalize='constraint')
   report()   the dict `bbw weights --report` writes
+  usable     ok, or stopped by a limit with every bound within 1/255 (worth using)
   brief()    the CLI's one-line summary)")
       .def_property_readonly(
           "W", [](const WeightsResult& w) -> const Eigen::MatrixXd& { return w.r.W; },
           py::return_value_policy::reference_internal)
       .def_property_readonly("status", [](const WeightsResult& w) { return to_string(w.r.status); })
       .def_property_readonly("ok", [](const WeightsResult& w) { return w.r.ok(); })
+      .def_property_readonly("usable", [](const WeightsResult& w) { return w.r.usable(); })
       .def_property_readonly("kkt", [](const WeightsResult& w) { return w.r.kkt; })
       .def_property_readonly("error_bound",
                              [](const WeightsResult& w) { return finite_or_none(w.r.error_bound); })

@@ -26,6 +26,14 @@ def test_defaults_are_the_library_options():
     assert set(bbw.default_meshing_options()) <= set(inspect.signature(bbw.mesh_surface_3d).parameters)
 
 
+def test_accuracy_bounds_the_returned_weights_and_usable_shortfalls():
+    ex = bbw.make_example("gingerbread")
+    r = solve(ex)
+    assert r.ok and r.usable and r.error_bound <= 1e-5
+    short = solve(ex, accuracy=1e-14, max_iter=3, normalize="none")
+    assert not short.ok and short.usable and 1e-14 < short.error_bound <= 1 / 255
+
+
 def test_points_2d():
     ex = bbw.make_example("bar")
     r = solve(ex)
