@@ -255,7 +255,8 @@ int run_bench_rig(const BenchRigArgs& a) {
       fine.max_volume /= 4.0;
     else
       fine.target_elements =
-          4 * (fine.target_elements > 0 ? fine.target_elements : default_elements(H.num_weights()));
+          4 * (fine.target_elements > 0 ? fine.target_elements
+                                        : static_cast<int>(cw.domain.domain.T.rows()));
     const Clock::time_point tq = Clock::now();
     const CharacterWeights ref =
         bind_character(parts, H, groups, fine, a.options, false, a.input, false);

@@ -29,8 +29,9 @@ struct SurfacePart {
 };
 
 struct CharacterOptions {
-  // Domain resolution (target_elements, max_volume), progress, cancellation. Without a
-  // size (both 0) the domain has about default_elements(H.num_weights()) tets.
+  // Domain resolution (target_elements, max_volume), progress, cancellation. The domain is
+  // always graded (MeshingOptions::graded); without a size (both 0) its vertex count
+  // follows the parts' (docs/characters.md).
   MeshingOptions meshing;
   BbwOptions solve;  // solver settings (normalisation, accuracy, threads, limits)
   // Optional grouping of the handles' weight functions (#H.num_weights() entries in
@@ -73,6 +74,13 @@ struct CharacterTimings {  // wall seconds per stage
   double total = 0.0;
 };
 
+// How much of the domain lies in one part: its tets whose centroid is inside the part's
+// solid (a tet in overlapping parts counts for each), their vertices and mean edge.
+struct PartDomain {
+  long vertices = 0, tets = 0;
+  double mean_edge = 0.0;  // 0 when no tet is inside (an open sheet, an inherited part)
+};
+
 struct CharacterWeights {
   std::vector<Eigen::MatrixXd> W;  // per part: #V_part by G, in [0, 1], rows summing to 1
   std::vector<Adaptation> adaptations;
@@ -80,11 +88,8 @@ struct CharacterWeights {
   BoundaryConditions bc;  // on domain.domain: #b constrained vertices, #b by G values
   BbwResult result;       // the solve on the domain (status, certificate, per-handle report)
   CharacterTimings timings;
+  std::vector<PartDomain> part_domain;  // per part
 };
-
-// The character path's domain size without one given: 2,500 tets per weight function,
-// at least 10,000 and at most 50,000 (docs/characters.md has what it costs and gains).
-int default_elements(int num_weights);
 
 // Weights for every vertex of every part. A weight function with no bound handle
 // ("unbound_handle", "repeated_handle") is a zero column of W (and of bc and result.W). Throws

@@ -66,6 +66,12 @@ struct MeshingOptions {
   int target_elements = 0;    // wanted element count when no max area/volume (0: default,
                               // 5,000 triangles in 2D, 50,000 tets in 3D)
   bool force_robust = false;  // 3D: always take the winding-number path
+  // 3D: graded sizes: the element edge follows the local feature size (a part's
+  // thickness, the gap to a neighbouring part, a bone's and a joint's depth under the
+  // skin), every part a few elements across, growing into the bulk; max_volume then bounds
+  // the bulk and target_elements the count, and without either the count follows the
+  // surface's vertex count (docs/meshing.md). The character path always grades.
+  bool graded = false;
   // 3D: a connected component of the domain that holds no handle is removed (a note each
   // in the report) instead of being an InvalidInput (the character path binds such parts
   // by their nearest bound point).

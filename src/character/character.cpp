@@ -9,6 +9,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <functional>
 #include <map>
 #include <numeric>
 #include <set>
@@ -17,7 +18,9 @@
 #include "bbw/boundary_conditions.hpp"
 #include "bbw/error.hpp"
 #include "meshing/closest_point.hpp"
+#include "meshing/mesh3d_detail.hpp"
 #include "meshing/near_faces.hpp"
+#include "meshing/sizing.hpp"
 #include "meshing/solid.hpp"
 
 namespace bbw {
@@ -331,10 +334,11 @@ std::vector<int> repeated_handles(const Handles& H, double eps) {
 // V, F: the bound solid's surface (outward faces), to move point handles outside it in.
 // A handle that is not bound (nothing of it inside, far outside, or repeating another) is
 // left out of the result (no entry in origin) and reported; weight 0 unless its group has
-// other handles.
+// other handles. margin(p): how far inside the skin near p a clipped end goes (half the
+// local element size).
 Clipped clip_handles(const Handles& H, const detail::Solid& solid, const Eigen::MatrixXd& V,
-                     const Eigen::MatrixXi& F, double margin, double diag,
-                     const Eigen::VectorXi& groups, Adaptations& ad) {
+                     const Eigen::MatrixXi& F, const std::function<double(const Vec3&)>& margin_at,
+                     double diag, const Eigen::VectorXi& groups, Adaptations& ad) {
   Clipped out;
   const int np = static_cast<int>(H.P.size());
   std::vector<Vec3> C;
@@ -405,6 +409,7 @@ Clipped clip_handles(const Handles& H, const detail::Solid& solid, const Eigen::
       continue;
     }
     bool moved = false;
+    const double margin = margin_at(q);
     for (const Vec3& cand : {Vec3(q - margin * n), Vec3(q + margin * (q - p).normalized()),
                              Vec3(q - 0.25 * margin * n)})
       if (cand.allFinite() && inside(cand)) {
@@ -467,7 +472,12 @@ Clipped clip_handles(const Handles& H, const detail::Solid& solid, const Eigen::
     }
     // Pull the ends that leave the solid in by the margin (the domain's boundary follows
     // the surface up to about one element); drop runs shorter than that.
-    const double mt = len > 0.0 ? margin / len : 1.0;
+    double margin = INFINITY;
+    for (const auto& [t0, t1] : runs) {
+      if (t0 > 0.0) margin = std::min(margin, margin_at(pa + t0 * (pb - pa)));
+      if (t1 < 1.0) margin = std::min(margin, margin_at(pa + t1 * (pb - pa)));
+    }
+    const double mt = len > 0.0 && std::isfinite(margin) ? margin / len : 1.0;
     std::vector<std::pair<double, double>> kept;
     for (auto [t0, t1] : runs) {
       if (t0 > 0.0) t0 += mt;
@@ -610,10 +620,6 @@ Clipped held_by_domain(const Handles& H, const Clipped& clipped, const MeshedDom
 }
 
 }  // namespace
-
-int default_elements(int num_weights) {
-  return std::clamp(2500 * num_weights, 10000, 50000);
-}
 
 CharacterWeights character_weights(const std::vector<SurfacePart>& parts, const Handles& H,
                                    const CharacterOptions& opt) {
@@ -810,28 +816,17 @@ CharacterWeights character_weights(const std::vector<SurfacePart>& parts, const 
   MeshingOptions mo = opt.meshing;
   mo.drop_unbound_components = true;
   mo.clip_handles = true;
-  if (mo.target_elements == 0 && mo.max_volume == 0.0)
-    mo.target_elements = default_elements(H.num_weights());
+  mo.graded = true;
 
-  // 4. Bones clipped to the solid, with a margin of about one domain element.
-  const Vec3 blo = Vm.colwise().minCoeff().transpose(), bhi = Vm.colwise().maxCoeff().transpose();
-  double volume = 0.0;
-  {
-    constexpr int n = 24;
-    Eigen::MatrixXd Q(n * n * n, 3);
-    for (int i = 0; i < n; ++i)
-      for (int j = 0; j < n; ++j)
-        for (int k = 0; k < n; ++k)
-          Q.row((i * n + j) * n + k) =
-              blo + (bhi - blo).cwiseProduct(Vec3((i + 0.5) / n, (j + 0.5) / n, (k + 0.5) / n));
-    volume = (bhi - blo).prod() * static_cast<double>((solid.evaluate(Q).array() > 0.5).count()) /
-             (n * n * n);
-  }
-  const int target = mo.target_elements;
-  const double max_volume = mo.max_volume > 0.0 ? mo.max_volume : 1.5 * volume / target;
-  const double edge = std::cbrt(6.0 * std::sqrt(2.0) * std::max(max_volume, 1e-300));
+  // 4. The size field of the bound solid (graded by its thickness, gaps and the joints'
+  // depth), then the bones clipped to the solid, ends pulled in by half the local size.
+  int nmc = 0;
+  const std::vector<int> mcomp = detail::face_components(Fm, Vm.rows(), &nmc);
+  const detail::Solid meshed_solid(Vm, Fm, mcomp, kBeta);
+  const detail::DomainSizing sizing(Vm, Fm, mcomp, meshed_solid, H, mo);
   // The bands: within the gap and half an element of both the part and the bound solid,
   // and half an element around the part (an open hair card gets a volume).
+  std::vector<double> shell(static_cast<size_t>(nc), 0.0);
   {
     std::vector<int> to;
     for (size_t f = 0; f < s.comp_of_face.size(); ++f)
@@ -839,23 +834,29 @@ CharacterWeights character_weights(const std::vector<SurfacePart>& parts, const 
     for (int c = 0; c < nc; ++c) {
       if (!bridged[static_cast<size_t>(c)]) continue;
       SurfaceBridge b;
-      for (int f : s.comps[static_cast<size_t>(c)].faces)
+      double size = INFINITY;
+      for (int f : s.comps[static_cast<size_t>(c)].faces) {
         b.from.push_back(fm_of_face[static_cast<size_t>(f)]);
+        for (int k = 0; k < 3; ++k)
+          size = std::min(size, sizing.at(s.V.row(s.F(f, k)).transpose()));
+      }
+      shell[static_cast<size_t>(c)] = 0.5 * size;
       b.to = to;
-      b.reach = gap[static_cast<size_t>(c)] + 0.5 * edge;
-      b.shell = 0.5 * edge;
+      b.reach = gap[static_cast<size_t>(c)] + 0.5 * size;
+      b.shell = 0.5 * size;
       mo.bridges.push_back(std::move(b));
     }
   }
   out.timings.domain = since(t_start);
   const auto t_boundary = Clock::now();
-  const Clipped clipped =
-      clip_handles(H, solid, Vm, Fm, std::min(edge, 0.02 * diag), diag, opt.groups, ad);
+  const Clipped clipped = clip_handles(
+      H, solid, Vm, Fm, [&](const Vec3& p) { return std::min(0.5 * sizing.at(p), 0.02 * diag); },
+      diag, opt.groups, ad);
   out.timings.boundary = since(t_boundary);
 
   // 5. The domain.
   const auto t_domain = Clock::now();
-  out.domain = mesh_surface_3d(Vm, Fm, clipped.H, mo);
+  out.domain = detail::mesh_surface_3d(Vm, Fm, clipped.H, mo, sizing);
   for (const std::string& note : out.domain.report.notes) {
     if (note.rfind("dropped a component", 0) == 0)
       ad.add("dropped_component", "the domain had a piece no handle reaches: " + note.substr(10) +
@@ -863,6 +864,34 @@ CharacterWeights character_weights(const std::vector<SurfacePart>& parts, const 
                                       "bound point");
     if (note.find("is not inside the meshed domain: moved") != std::string::npos)
       ad.add("joint_clipped", note);
+  }
+  {
+    // The domain per part (for the report): tets by their centroid's part.
+    const Domain& Dm = out.domain.domain;
+    Eigen::MatrixXd centroids(Dm.T.rows(), 3);
+    for (Eigen::Index t = 0; t < Dm.T.rows(); ++t)
+      centroids.row(t) = (Dm.V.row(Dm.T(t, 0)) + Dm.V.row(Dm.T(t, 1)) + Dm.V.row(Dm.T(t, 2)) +
+                          Dm.V.row(Dm.T(t, 3))) /
+                         4.0;
+    out.part_domain.assign(parts.size(), PartDomain());
+    std::vector<std::vector<char>> used(parts.size());
+    std::set<std::pair<size_t, Eigen::Index>> counted;
+    for (const auto& [c, t] : solid.inside_pairs(centroids)) {
+      const size_t p = static_cast<size_t>(s.comps[static_cast<size_t>(c)].part);
+      if (!counted.emplace(p, t).second) continue;
+      PartDomain& pd = out.part_domain[p];
+      ++pd.tets;
+      if (used[p].empty()) used[p].assign(static_cast<size_t>(Dm.V.rows()), 0);
+      for (int i = 0; i < 4; ++i) {
+        char& u = used[p][static_cast<size_t>(Dm.T(t, i))];
+        pd.vertices += !u;
+        u = 1;
+        for (int j = i + 1; j < 4; ++j)
+          pd.mean_edge += (Dm.V.row(Dm.T(t, i)) - Dm.V.row(Dm.T(t, j))).norm() / 6.0;
+      }
+    }
+    for (PartDomain& pd : out.part_domain)
+      if (pd.tets > 0) pd.mean_edge /= static_cast<double>(pd.tets);
   }
   // TetGen 1.5 on a self-intersecting surface either says so or crashes on its own error
   // path, which one depending on its heap: one adaptation, the same words either way (the
@@ -953,8 +982,8 @@ CharacterWeights character_weights(const std::vector<SurfacePart>& parts, const 
                who + " touches no bone: joined to the bound solid across its gap of " + fmt(g) +
                    " (" + pct(g) + " of the character's size; gaps up to " + fmt(bridge) + ", " +
                    pct(bridge) + ", are bridged) by a band of the domain within " +
-                   fmt(g + 0.5 * edge) + " of both, and a shell " + fmt(0.5 * edge) +
-                   " thick around it" +
+                   fmt(g + shell[static_cast<size_t>(c)]) + " of both, and a shell " +
+                   fmt(shell[static_cast<size_t>(c)]) + " thick around it" +
                    (d > 0.0 ? "; its vertices outside the domain (at most " + fmt(d) +
                                   " away) take the weights of the nearest point of it"
                             : std::string()));

@@ -3,20 +3,26 @@
 #include <Eigen/Dense>
 #include <Eigen/Geometry>
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <functional>
 #include <map>
 #include <memory>
 #include <numeric>
 #include <sstream>
+#include <thread>
 #include <unordered_map>
 
 #include "bbw/error.hpp"
 #include "bbw/meshing.hpp"
 #include "copyleft/tetgen/tetgen.hpp"
+#include "meshing/mesh3d_detail.hpp"
 #include "meshing/near_faces.hpp"
+#include "meshing/sizing.hpp"
 #include "meshing/solid.hpp"
+#include "meshing/triangle_bvh.hpp"
 
 namespace bbw {
 
@@ -136,8 +142,10 @@ struct Vec3Eq {
 };
 
 // Samples of every handle: point handles and cage vertices as they are; bones and cage
-// edges at spacing at most h, ends included.
-std::vector<Sample> handle_samples(const Handles& H, double h) {
+// edges at spacing at most spacing(x), ends included, in at least two pieces (so a bone
+// between two others has a sample of its own, where only its weight is 1).
+std::vector<Sample> handle_samples(const Handles& H,
+                                   const std::function<double(const Vec3&)>& spacing) {
   std::vector<Sample> s;
   std::vector<int> weight_of_vertex(static_cast<size_t>(H.C.rows()), -1);
   for (Eigen::Index j = 0; j < H.P.size(); ++j) {
@@ -147,12 +155,23 @@ std::vector<Sample> handle_samples(const Handles& H, double h) {
   }
   auto segment = [&](int a, int b, int weight, const std::string& who) {
     const Vec3 pa = H.C.row(a).transpose(), pb = H.C.row(b).transpose();
-    const int n = std::max(1, static_cast<int>(std::ceil((pb - pa).norm() / h)));
-    for (int k = 0; k <= n; ++k) {
-      const double t = static_cast<double>(k) / n;
-      const Vec3 p = k == n ? pb : Vec3(pa + t * (pb - pa));
-      s.push_back({p, weight, who});
+    const double len = (pb - pa).norm();
+    // Walk from a by the local spacing, then stretch the walk to end at b.
+    std::vector<double> ts{0.0};
+    double t = 0.0, end = 1.0;
+    while (len > 0.0 && ts.size() < 100000) {
+      const double step = std::max(spacing(pa + t * (pb - pa)), 1e-9 * len) / len;
+      if (t + step >= 1.0) {
+        end = t + step;
+        break;
+      }
+      t += step;
+      ts.push_back(t);
     }
+    if (ts.size() < 2) ts = {0.0, 0.5}, end = 1.0;
+    for (double& x : ts) x /= end;
+    for (double x : ts) s.push_back({x == 0.0 ? pa : Vec3(pa + x * (pb - pa)), weight, who});
+    s.push_back({pb, weight, who});
   };
   for (Eigen::Index b = 0; b < H.BE.rows(); ++b) {
     const int j = static_cast<int>(H.P.size() + b);
@@ -335,6 +354,81 @@ class Bands {
   std::vector<Band> bands_;
 };
 
+// Graded: one point of the surface per leaf of the size field: a vertex where the leaf
+// holds one, else a point of a face larger than the leaves around it.
+Eigen::MatrixXd graded_surface(const detail::DomainSizing& sizing, const Eigen::MatrixXd& V,
+                               const Eigen::MatrixXi& F) {
+  std::unordered_map<int, char> taken;
+  std::vector<Vec3> pts;
+  for (Eigen::Index v = 0; v < V.rows(); ++v)
+    if (taken.emplace(sizing.tree().leaf_at(V.row(v).transpose()), 1).second)
+      pts.push_back(V.row(v).transpose());
+  for (Eigen::Index f = 0; f < F.rows(); ++f) {
+    const Vec3 a = V.row(F(f, 0)).transpose(), b = V.row(F(f, 1)).transpose(),
+               c = V.row(F(f, 2)).transpose();
+    const double longest = std::max({(b - a).norm(), (c - b).norm(), (a - c).norm()});
+    const double size = std::min({sizing.at(a), sizing.at(b), sizing.at(c)});
+    if (!(longest > size)) continue;
+    const int m = std::min(32, static_cast<int>(std::ceil(2.0 * longest / size)));
+    for (int i = 0; i <= m; ++i)
+      for (int j = 0; i + j <= m; ++j) {
+        const Vec3 p =
+            a + (static_cast<double>(i) / m) * (b - a) + (static_cast<double>(j) / m) * (c - a);
+        if (taken.emplace(sizing.tree().leaf_at(p), 1).second) pts.push_back(p);
+      }
+  }
+  Eigen::MatrixXd P(static_cast<Eigen::Index>(pts.size()), 3);
+  for (size_t i = 0; i < pts.size(); ++i) P.row(static_cast<Eigen::Index>(i)) = pts[i].transpose();
+  return P;
+}
+
+// Graded: the interior points, the centres of the size field's leaves inside the shape (or
+// in a band), at least `clearance` times their size from the surface, in leaves holding
+// none of the points already placed.
+Eigen::MatrixXd graded_interior(const detail::DomainSizing& sizing, const Eigen::MatrixXd& placed,
+                                const detail::Solid& shape, const Bands& bands,
+                                const detail::TriangleBvh& surface, double clearance) {
+  const detail::SizeOctree& t = sizing.tree();
+  std::vector<char> occupied(t.nodes().size(), 0);
+  for (Eigen::Index i = 0; i < placed.rows(); ++i)
+    occupied[static_cast<size_t>(t.leaf_at(placed.row(i).transpose()))] = 1;
+  std::vector<int> cand;
+  for (int l : t.leaves())
+    if (!occupied[static_cast<size_t>(l)]) cand.push_back(l);
+  Eigen::MatrixXd Q(static_cast<Eigen::Index>(cand.size()), 3);
+  for (size_t i = 0; i < cand.size(); ++i)
+    Q.row(static_cast<Eigen::Index>(i)) =
+        t.nodes()[static_cast<size_t>(cand[i])].centre().transpose();
+  const Eigen::VectorXd w = shape.evaluate(Q);
+  std::vector<int> in;
+  for (size_t i = 0; i < cand.size(); ++i) {
+    const Vec3 c = Q.row(static_cast<Eigen::Index>(i)).transpose();
+    if (w(static_cast<Eigen::Index>(i)) > 0.5 || (!bands.empty() && bands.inside(c)))
+      in.push_back(static_cast<int>(i));
+  }
+  std::vector<char> keep(in.size(), 0);
+  {
+    std::vector<std::thread> pool;
+    std::atomic<size_t> next{0};
+    auto worker = [&] {
+      for (size_t k = next++; k < in.size(); k = next++) {
+        const Vec3 c = Q.row(in[k]).transpose();
+        const double size = t.nodes()[static_cast<size_t>(cand[static_cast<size_t>(in[k])])].size;
+        keep[k] = surface.distance(c) >= clearance * size;
+      }
+    };
+    const unsigned nt = std::clamp<unsigned>(std::thread::hardware_concurrency(), 1u, 64u);
+    for (unsigned i = 1; i < nt && in.size() > 4096; ++i) pool.emplace_back(worker);
+    worker();
+    for (auto& th : pool) th.join();
+  }
+  Eigen::MatrixXd P(std::count(keep.begin(), keep.end(), 1), 3);
+  Eigen::Index at = 0;
+  for (size_t k = 0; k < in.size(); ++k)
+    if (keep[k]) P.row(at++) = Q.row(in[k]);
+  return P;
+}
+
 std::string switch_number(double x) {
   char buf[40];
   std::snprintf(buf, sizeof buf, "%.10g", x);
@@ -343,8 +437,10 @@ std::string switch_number(double x) {
 
 }  // namespace
 
-MeshedDomain mesh_surface_3d(const Eigen::MatrixXd& V_in, const Eigen::MatrixXi& F_in,
-                             const Handles& H, const MeshingOptions& opt) {
+namespace {
+
+MeshedDomain mesh_impl(const Eigen::MatrixXd& V_in, const Eigen::MatrixXi& F_in, const Handles& H,
+                       const MeshingOptions& opt, const detail::DomainSizing* given) {
   const auto t0 = std::chrono::steady_clock::now();
   if (V_in.cols() != 3 || V_in.rows() < 4 || F_in.cols() != 3 || F_in.rows() < 4)
     throw InvalidInput(
@@ -422,12 +518,23 @@ MeshedDomain mesh_surface_3d(const Eigen::MatrixXd& V_in, const Eigen::MatrixXi&
     const Eigen::VectorXd w = shape_wn.evaluate(G);
     volume = (shi - slo).prod() * static_cast<double>((w.array() > 0.5).count()) / (n * n * n);
   }
+  // Graded sizes: the field over space (the character path passes the one it clipped the
+  // bones with). Not for a cage's interior.
+  std::unique_ptr<detail::DomainSizing> own_sizing;
+  const detail::DomainSizing* sizing = cage_domain ? nullptr : given;
+  if (!sizing && opt.graded && !cage_domain) {
+    own_sizing = std::make_unique<detail::DomainSizing>(V_in, F, comp, shape_wn, H, opt);
+    sizing = own_sizing.get();
+  }
+  if (sizing) rep.notes.push_back(sizing->describe());
   // Without a size, a domain of about kDefaultTets tets: enough for smooth weights, and a
   // solve of seconds to a minute (an unbounded quality mesh of a fine surface is huge).
   constexpr int kDefaultTets = 50000;
-  const int target = opt.target_elements > 0 ? opt.target_elements : kDefaultTets;
-  double max_volume = opt.max_volume;
-  if (max_volume == 0.0 && volume > 0.0) max_volume = 1.5 * volume / target;
+  const int target = sizing ? static_cast<int>(static_cast<double>(sizing->estimated_vertices()) *
+                                               detail::kTetsPerVertex)
+                            : (opt.target_elements > 0 ? opt.target_elements : kDefaultTets);
+  double max_volume = sizing ? 0.0 : opt.max_volume;
+  if (!sizing && max_volume == 0.0 && volume > 0.0) max_volume = 1.5 * volume / target;
   // Sample spacing: the edge of a regular tet of the largest volume, and no longer than the
   // surface's typical edge (the mesh is finest there).
   double h = sc.median_edge > 0.0 ? sc.median_edge : diag / 50.0;
@@ -435,17 +542,25 @@ MeshedDomain mesh_surface_3d(const Eigen::MatrixXd& V_in, const Eigen::MatrixXi&
   // A surface much finer than the wanted domain would set the element count by itself: then
   // the robust path meshes a subsample of its vertices (one per cell of size h) and the
   // spacing follows the volume bound alone.
+  // Graded: the surface is subsampled (one point per cube of the size field) when it has
+  // more than half the vertices the domain is to have.
   const bool too_fine =
-      max_volume > 0.0 && 2.0 * static_cast<double>(V_in.rows()) > volume / max_volume;
-  if (too_fine) h = std::cbrt(6.0 * std::sqrt(2.0) * max_volume);
+      sizing ? 2.0 * static_cast<double>(V_in.rows()) >
+                   static_cast<double>(sizing->estimated_vertices())
+             : max_volume > 0.0 && 2.0 * static_cast<double>(V_in.rows()) > volume / max_volume;
+  if (too_fine && !sizing) h = std::cbrt(6.0 * std::sqrt(2.0) * max_volume);
+  const std::function<double(const Vec3&)> spacing = [&](const Vec3& p) {
+    return 0.5 * (sizing ? sizing->at(p) : h);
+  };
 
   // Handles inside the shape: point handles, and bones / cage edges sampled densely.
   progress(opt, 0.1, "meshing");
   // Half the local edge, so the domain's edges along a bone (which TetGen may refine
   // further near a thin part) stay no longer than the edges around it.
-  const std::vector<Sample> samples = handle_samples(H, 0.5 * h);
+  const std::vector<Sample> samples = handle_samples(H, spacing);
   {
-    const std::vector<Sample> fine = handle_samples(H, std::min(h, diag / 200.0) / 2.0);
+    const double check = std::min(sizing ? diag / 200.0 : h, diag / 200.0) / 2.0;
+    const std::vector<Sample> fine = handle_samples(H, [check](const Vec3&) { return check; });
     Eigen::MatrixXd Q(static_cast<Eigen::Index>(fine.size()), 3);
     for (size_t i = 0; i < fine.size(); ++i)
       Q.row(static_cast<Eigen::Index>(i)) = fine[i].p.transpose();
@@ -494,14 +609,21 @@ MeshedDomain mesh_surface_3d(const Eigen::MatrixXd& V_in, const Eigen::MatrixXi&
   std::string quality = "pq" + switch_number(opt.radius_edge);
   if (max_volume > 0.0) quality += "a" + switch_number(max_volume);
   progress(opt, 0.2, "meshing");
+  // Graded: the surface's faces, for the interior points' clearance.
+  std::unique_ptr<detail::TriangleBvh> surface_bvh;
+  if (sizing) surface_bvh = std::make_unique<detail::TriangleBvh>(V_in, F);
+  const Bands bands(V_in, F, opt.bridges);
   bool done = false;
   if (!sc.clean()) {
     rep.reason = "the surface is not a closed manifold (" + sc.describe() + ")";
   } else if (too_fine) {
-    rep.reason = "the surface has " + std::to_string(V_in.rows()) +
-                 " vertices, more than a domain of about " +
-                 std::to_string(static_cast<long>(volume / max_volume * 1.5)) +
-                 " tets resolves: its vertices are subsampled at spacing " + fmt(h);
+    rep.reason = "the surface has " + std::to_string(V_in.rows()) + " vertices, more than " +
+                 (sizing ? "half the " + std::to_string(sizing->estimated_vertices()) +
+                               " the graded domain is to have: one surface point is meshed "
+                               "per cube of the size field"
+                         : "a domain of about " +
+                               std::to_string(static_cast<long>(volume / max_volume * 1.5)) +
+                               " tets resolves: its vertices are subsampled at spacing " + fmt(h));
   } else if (opt.force_robust) {
     rep.reason = "the robust path was asked for";
   } else if (!opt.bridges.empty()) {
@@ -510,17 +632,24 @@ MeshedDomain mesh_surface_3d(const Eigen::MatrixXd& V_in, const Eigen::MatrixXi&
     // Faces: only those of real (non-degenerate) triangles: the surface is clean here.
     Eigen::MatrixXi facets(F.rows() + cage_faces.rows(), 3);
     facets << F, cage_faces;
+    Eigen::MatrixXd plc = points.topRows(np);
+    if (sizing) {
+      // Graded: the size field's interior points, half a cube clear of the surface.
+      const Eigen::MatrixXd inner =
+          graded_interior(*sizing, plc, shape_wn, Bands(V_in, F, {}), *surface_bvh, 0.5);
+      plc.conservativeResize(np + inner.rows(), 3);
+      plc.bottomRows(inner.rows()) = inner;
+    }
     // Y keeps the surface unsplit, so a fine surface does not force a fine quality mesh
     // next to it (without Y the arm's 8k-vertex surface gives 350k tets for a 50k target).
     // TetGen 1.5 with Y may however add no interior points at all on a coarse surface (a
     // box gives 6 tets): then, or when Y fails, mesh again letting it split the surface.
-    tetgen::TetgenResult r = tetgen::tetrahedralize(points.topRows(np), facets, quality + "YQ");
+    tetgen::TetgenResult r = tetgen::tetrahedralize(plc, facets, quality + "YQ");
     if (!r.ok() || r.T.rows() < target / 10) {
       const std::string why = r.ok() ? "keeping the surface unsplit (Y) gave only " +
                                            std::to_string(r.T.rows()) + " tets"
                                      : "keeping the surface unsplit (Y) failed: " + r.message;
-      tetgen::TetgenResult split =
-          tetgen::tetrahedralize(points.topRows(np), facets, quality + "Q");
+      tetgen::TetgenResult split = tetgen::tetrahedralize(plc, facets, quality + "Q");
       if (split.ok() || !r.ok()) {
         r = std::move(split);
         if (r.ok()) rep.notes.push_back("TetGen split the surface: " + why);
@@ -531,9 +660,21 @@ MeshedDomain mesh_surface_3d(const Eigen::MatrixXd& V_in, const Eigen::MatrixXi&
       std::vector<int> all(static_cast<size_t>(r.T.rows()));
       std::iota(all.begin(), all.end(), 0);
       out.domain = compact(r.V, r.T, all);
-      rep.method = "tetgen";
-      rep.reason = "the surface is closed and manifold (" + std::to_string(F.rows()) + " faces)";
-      done = true;
+      // Every handle sample inside must be a domain vertex; TetGen may merge one with a
+      // surface point near it: then the robust path, which keeps them all.
+      std::unordered_map<Vec3, int, Vec3Hash, Vec3Eq> at;
+      for (Eigen::Index v = 0; v < out.domain.V.rows(); ++v)
+        at.emplace(out.domain.V.row(v).transpose(), static_cast<int>(v));
+      long lost = 0;
+      for (size_t i = 0; i < samples.size(); ++i) lost += !missing[i] && !at.count(samples[i].p);
+      if (lost == 0) {
+        rep.method = "tetgen";
+        rep.reason = "the surface is closed and manifold (" + std::to_string(F.rows()) + " faces)";
+        done = true;
+      } else {
+        rep.reason = "TetGen left " + std::to_string(lost) +
+                     " handle samples out of its mesh (too close to the surface)";
+      }
     } else {
       rep.reason = r.message + " (TetGen code " + std::to_string(r.code) + ")";
     }
@@ -542,10 +683,9 @@ MeshedDomain mesh_surface_3d(const Eigen::MatrixXd& V_in, const Eigen::MatrixXi&
     // Robust path: mesh the points inside a padded box, keep the tets whose centroid has
     // winding number above 1/2.
     rep.method = "winding-number";
-    const Bands bands(V_in, F, opt.bridges);
     const Vec3 slo = shape_V.colwise().minCoeff().transpose().cwiseMin(lo);
     const Vec3 shi = shape_V.colwise().maxCoeff().transpose().cwiseMax(hi);
-    const double pad = 0.05 * (shi - slo).norm() + 2.0 * h;
+    const double pad = 0.05 * (shi - slo).norm() + 2.0 * (sizing ? sizing->bulk() : h);
     const Vec3 blo = slo.array() - pad, bhi = shi.array() + pad;
     for (int c = 0; c < 8; ++c)
       points.row(np + c) << (c & 1 ? bhi(0) : blo(0)), (c & 2 ? bhi(1) : blo(1)),
@@ -556,7 +696,17 @@ MeshedDomain mesh_surface_3d(const Eigen::MatrixXd& V_in, const Eigen::MatrixXi&
     box.array() += np;
     Eigen::MatrixXd cloud = points.topRows(np + 8);
     Eigen::MatrixXi cloud_box = box;
-    if (too_fine) {
+    const int ns = np - static_cast<int>(V_in.rows());
+    if (sizing) {
+      // One surface point per cube of the size field, then the handle samples and the box.
+      const Eigen::MatrixXd surf = graded_surface(*sizing, V_in, F);
+      cloud.resize(surf.rows() + ns + 8, 3);
+      cloud.topRows(surf.rows()) = surf;
+      cloud.bottomRows(ns + 8) = points.middleRows(V_in.rows(), ns + 8);
+      cloud_box.array() += static_cast<int>(cloud.rows()) - (np + 8);
+      rep.notes.push_back(std::to_string(surf.rows()) + " points of the surface were meshed (" +
+                          std::to_string(V_in.rows()) + " vertices)");
+    } else if (too_fine) {
       // One surface vertex per grid cell, then the handle samples and the box.
       std::unordered_map<long, int> cell;
       std::vector<int> pick;
@@ -566,7 +716,6 @@ MeshedDomain mesh_surface_3d(const Eigen::MatrixXd& V_in, const Eigen::MatrixXi&
                          static_cast<long>(g(2));
         if (cell.emplace(key, v).second) pick.push_back(v);
       }
-      const int ns = np - static_cast<int>(V_in.rows());
       cloud.resize(static_cast<Eigen::Index>(pick.size()) + ns + 8, 3);
       for (size_t i = 0; i < pick.size(); ++i)
         cloud.row(static_cast<Eigen::Index>(i)) = V_in.row(pick[i]);
@@ -576,7 +725,14 @@ MeshedDomain mesh_surface_3d(const Eigen::MatrixXd& V_in, const Eigen::MatrixXi&
                           std::to_string(V_in.rows()) + " vertices were meshed");
     }
     std::string robust_switches = "pq" + switch_number(opt.radius_edge) + "Q";
-    if (max_volume > 0.0) {
+    if (sizing) {
+      // The size field's interior points, a quarter of a cube clear of the surface.
+      const Eigen::MatrixXd inner =
+          graded_interior(*sizing, cloud, shape_wn, bands, *surface_bvh, 0.25);
+      Eigen::MatrixXd filled(cloud.rows() + inner.rows(), 3);
+      filled << cloud, inner;
+      cloud.swap(filled);
+    } else if (max_volume > 0.0) {
       // Size the inside by a grid of points in the shape (about 6 tets per grid cube)
       // rather than by a volume bound over the whole box, most of which is thrown away.
       const double s = std::cbrt(4.0 * max_volume);
@@ -629,21 +785,66 @@ MeshedDomain mesh_surface_3d(const Eigen::MatrixXd& V_in, const Eigen::MatrixXi&
       centroids.row(t) =
           (r.V.row(r.T(t, 0)) + r.V.row(r.T(t, 1)) + r.V.row(r.T(t, 2)) + r.V.row(r.T(t, 3))) / 4.0;
     const Eigen::VectorXd w = shape_wn.evaluate(centroids);
-    std::vector<int> keep;
+    std::vector<char> kept(static_cast<size_t>(r.T.rows()), 0);
     long banded = 0;
     for (Eigen::Index t = 0; t < r.T.rows(); ++t)
       if (w(t) > 0.5) {
-        keep.push_back(static_cast<int>(t));
+        kept[static_cast<size_t>(t)] = 1;
       } else if (!bands.empty() && bands.inside(centroids.row(t).transpose())) {
-        keep.push_back(static_cast<int>(t));
+        kept[static_cast<size_t>(t)] = 1;
         ++banded;
       }
+    // Every handle sample inside the shape is a domain vertex: one whose tets all have
+    // their centroid outside (a bone in a part thinner than the tets around it) keeps the
+    // tet around it that is most inside.
+    long rescued = 0;
+    {
+      std::unordered_map<Vec3, int, Vec3Hash, Vec3Eq> sample_at;
+      for (size_t i = 0; i < samples.size(); ++i)
+        if (!missing[i]) sample_at.emplace(samples[i].p, -1);
+      for (Eigen::Index v = 0; v < r.V.rows(); ++v) {
+        const auto it = sample_at.find(r.V.row(v).transpose());
+        if (it != sample_at.end() && it->second < 0) it->second = static_cast<int>(v);
+      }
+      std::unordered_map<int, std::pair<double, int>> best;  // vertex -> (w, tet); w -inf: held
+      for (const auto& [p, v] : sample_at)
+        if (v >= 0) best.emplace(v, std::make_pair(-INFINITY, -1));
+      for (Eigen::Index t = 0; t < r.T.rows(); ++t)
+        for (int k = 0; k < 4; ++k) {
+          const auto it = best.find(r.T(t, k));
+          if (it == best.end() || it->second.second == -2) continue;
+          if (kept[static_cast<size_t>(t)]) {
+            it->second.second = -2;  // held by a kept tet
+            continue;
+          }
+          bool corner = false;  // a tet reaching the padding box is never kept
+          for (int m = 0; m < 4; ++m)
+            corner |= ((r.V.row(r.T(t, m)).transpose().array() == blo.array()) ||
+                       (r.V.row(r.T(t, m)).transpose().array() == bhi.array()))
+                          .any();
+          if (!corner && w(t) > it->second.first) it->second = {w(t), static_cast<int>(t)};
+        }
+      for (const auto& [v, b] : best)
+        if (b.second >= 0 && !kept[static_cast<size_t>(b.second)]) {
+          kept[static_cast<size_t>(b.second)] = 1;
+          ++rescued;
+        }
+    }
+    std::vector<int> keep;
+    for (Eigen::Index t = 0; t < r.T.rows(); ++t)
+      if (kept[static_cast<size_t>(t)]) keep.push_back(static_cast<int>(t));
     if (banded > 0)
       rep.notes.push_back(std::to_string(banded) +
                           " tets outside the surface kept in the bands joining floating parts");
+    if (rescued > 0)
+      rep.notes.push_back(std::to_string(rescued) +
+                          " tets kept to hold handle samples in parts thinner than the tets "
+                          "around them");
     rep.notes.push_back(
         "TetGen " + fmt(std::chrono::duration<double>(tw - tg).count()) + " s for " +
-        std::to_string(r.T.rows()) + " tets in the box, winding numbers " +
+        std::to_string(r.T.rows()) + " tets in the box (" + std::to_string(cloud.rows()) +
+        " points, " + std::to_string(r.V.rows() - cloud.rows()) +
+        " added for quality), winding numbers " +
         fmt(std::chrono::duration<double>(std::chrono::steady_clock::now() - tw).count()) + " s");
     if (keep.empty()) throw InvalidInput("mesh_surface_3d: no tetrahedron lies inside the shape");
     out.domain = compact(r.V, r.T, keep);
@@ -688,5 +889,19 @@ MeshedDomain mesh_surface_3d(const Eigen::MatrixXd& V_in, const Eigen::MatrixXi&
   progress(opt, 1.0, "meshing");
   return out;
 }
+
+}  // namespace
+
+MeshedDomain mesh_surface_3d(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F, const Handles& H,
+                             const MeshingOptions& opt) {
+  return mesh_impl(V, F, H, opt, nullptr);
+}
+
+namespace detail {
+MeshedDomain mesh_surface_3d(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F, const Handles& H,
+                             const MeshingOptions& opt, const DomainSizing& sizing) {
+  return mesh_impl(V, F, H, opt, &sizing);
+}
+}  // namespace detail
 
 }  // namespace bbw

@@ -1,9 +1,10 @@
 // The procedural character coarser than its default, as artists ship coarse meshes, on a
-// coarse domain: the gap between palm and fingers gets thinner than the domain's elements,
-// so a finger bone inside the skin leaves and re-enters the meshed domain. It must be
-// constrained on what the domain holds of it, reported, never an error (before: "bone ...
-// is not inside the meshed domain", or at spacing 0.014 and the default domain "bone ...
-// leaves the shape"). Release only (Heavy): a solve of seconds.
+// coarse domain: the gap between palm and fingers is thinner than the domain's bulk
+// elements. Every finger bone must still be held by the domain along its whole length (the
+// size field refines the fingers and the gaps, and the mesher keeps a tet around any bone
+// sample a thin part would lose), never an error (before: "bone ... has no point in the
+// meshed domain", or bones clipped against the domain). Release only (Heavy): a solve of
+// seconds.
 #include <gtest/gtest.h>
 
 #include <filesystem>
@@ -17,7 +18,7 @@ namespace fs = std::filesystem;
 
 namespace {
 
-TEST(HeavyCharacterCoarse, FingerBonesThroughAThinGapAreClippedNotRefused) {
+TEST(HeavyCharacterCoarse, FingerBonesThroughAThinGapStayInTheDomain) {
   {
     const double spacing = 0.02;
     const fs::path dir =
@@ -31,7 +32,7 @@ TEST(HeavyCharacterCoarse, FingerBonesThroughAThinGapAreClippedNotRefused) {
     fs::remove_all(dir);
     bbw::CharacterOptions co;
     co.groups = rig.groups;
-    co.meshing.target_elements = 12000;  // coarse: the domain misses the thin gaps
+    co.meshing.target_elements = 12000;  // coarse: bulk elements wider than the gaps
     bbw::CharacterWeights cw;
     ASSERT_NO_THROW(cw = bbw::character_weights(rig.surface_parts(), rig.handles, co))
         << "spacing " << spacing;
@@ -56,12 +57,9 @@ TEST(HeavyCharacterCoarse, FingerBonesThroughAThinGapAreClippedNotRefused) {
     }
     EXPECT_GT(zero, 0);
     EXPECT_LT(zero, cw.bc.bc.cols() / 2);
-    // A bone inside the skin but leaving the coarser domain is reported as such.
-    bool domain_clipped = false;
+    // No bone inside the skin leaves the domain.
     for (const bbw::Adaptation& a : cw.adaptations)
-      domain_clipped |= a.kind == "bone_clipped" &&
-                        a.message.find("outside the meshed domain") != std::string::npos;
-    EXPECT_TRUE(domain_clipped);
+      EXPECT_EQ(a.message.find("outside the meshed domain"), std::string::npos) << a.message;
   }
 }
 

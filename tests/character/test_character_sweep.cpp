@@ -1,0 +1,84 @@
+// The character path at any domain size: --elements from 2,000 to 200,000 binds the
+// procedural character and the shared arm without an error, every bone held by the domain
+// (no piece of one outside it) and every weight function at 1 somewhere. A coarser domain
+// is a rougher answer, never a refusal (before: "bone ... has no point in the meshed
+// domain" and "every vertex it claims is shared with another handle" at coarse sizes).
+// The procedural character's coarse end runs in every build; the arm and the fine end,
+// solves of tens of seconds, only in the heavy set.
+#include <gtest/gtest.h>
+
+#include <unistd.h>
+#include <filesystem>
+#include <string>
+
+#include "bbw/character.hpp"
+#include "bbw/examples.hpp"
+#include "bbw/gltf_rig.hpp"
+#include "bbw/io.hpp"
+
+namespace fs = std::filesystem;
+
+namespace {
+
+struct Rig {
+  std::vector<bbw::SurfacePart> parts;
+  bbw::Handles H;
+  Eigen::VectorXi groups;
+};
+
+Rig procedural_character() {
+  const fs::path dir = fs::temp_directory_path() / ("bbw-char-sweep-" + std::to_string(::getpid()));
+  fs::create_directories(dir);
+  const std::string glb = (dir / "c.glb").string();
+  bbw::write_character_gltf(glb, bbw::make_character());
+  bbw::GltfRigOptions ro;
+  ro.exclude_joints = {"root"};
+  const bbw::GltfRig rig = bbw::read_gltf_rig(glb, ro);
+  fs::remove_all(dir);
+  return {rig.surface_parts(), rig.handles, rig.groups};
+}
+
+Rig shared_arm() {
+  const std::string d = std::string(BBW_SHARED_DATA) + "/rigs/";
+  const bbw::TriMesh m = bbw::read_triangle_mesh(d + "arm.obj");
+  return {{{"arm", m.V, m.F}}, bbw::read_handles(d + "arm.tgf"), {}};
+}
+
+void expect_binds(const Rig& rig, int elements, const std::string& what) {
+  bbw::CharacterOptions co;
+  co.groups = rig.groups;
+  co.bridge_distance = bbw::CharacterOptions::kBridgeDefault;
+  co.meshing.target_elements = elements;
+  bbw::CharacterWeights cw;
+  ASSERT_NO_THROW(cw = bbw::character_weights(rig.parts, rig.H, co)) << what << " " << elements;
+  ASSERT_TRUE(cw.result.ok()) << what << " " << elements << ": " << cw.result.brief_report();
+  for (const Eigen::MatrixXd& W : cw.W) {
+    EXPECT_GE(W.minCoeff(), 0.0);
+    EXPECT_LE(W.maxCoeff(), 1.0);
+    EXPECT_LT((W.rowwise().sum().array() - 1.0).abs().maxCoeff(), 1e-9);
+  }
+  for (Eigen::Index g = 0; g < cw.bc.bc.cols(); ++g)
+    EXPECT_GT(cw.bc.bc.col(g).maxCoeff(), 0.999) << what << " " << elements << " group " << g;
+  for (const bbw::Adaptation& a : cw.adaptations)
+    EXPECT_EQ(a.message.find("outside the meshed domain"), std::string::npos)
+        << what << " " << elements << ": " << a.message;
+  // The count follows the request (loosely: sizes are powers of two apart, and the coarse
+  // end is set by the parts themselves).
+  const double tets = static_cast<double>(cw.domain.domain.T.rows());
+  EXPECT_GT(tets, 0.1 * elements) << what;
+  EXPECT_LT(tets, 4.0 * elements) << what;
+}
+
+TEST(CharacterSweep, ProceduralCharacterBindsOnCoarseDomains) {
+  const Rig rig = procedural_character();
+  for (int n : {2000, 6000}) expect_binds(rig, n, "character");
+}
+
+TEST(HeavyCharacterSweep, ArmAndCharacterBindFrom2000To200000Elements) {
+  const Rig arm = shared_arm();
+  for (int n : {2000, 20000, 200000}) expect_binds(arm, n, "arm");
+  const Rig character = procedural_character();
+  for (int n : {20000, 200000}) expect_binds(character, n, "character");
+}
+
+}  // namespace
