@@ -818,12 +818,25 @@ CharacterWeights character_weights(const std::vector<SurfacePart>& parts, const 
   mo.clip_handles = true;
   mo.graded = true;
 
-  // 4. The size field of the bound solid (graded by its thickness, gaps and the joints'
-  // depth), then the bones clipped to the solid, ends pulled in by half the local size.
+  // 4. The size field of the bound solid (graded by its thickness and gaps; the joints'
+  // depth is added once the bones are clipped), then the bones clipped to the solid, ends
+  // pulled in by half the local size.
   int nmc = 0;
   const std::vector<int> mcomp = detail::face_components(Fm, Vm.rows(), &nmc);
   const detail::Solid meshed_solid(Vm, Fm, mcomp, kBeta);
-  const detail::DomainSizing sizing(Vm, Fm, mcomp, meshed_solid, H, mo);
+  detail::DomainSizing sizing(Vm, Fm, mcomp, meshed_solid);
+  out.timings.domain = since(t_start);
+  const auto t_boundary = Clock::now();
+  const Clipped clipped = clip_handles(
+      H, solid, Vm, Fm,
+      [&](const Vec3& p) { return std::min(0.5 * sizing.surface_size(p), 0.02 * diag); }, diag,
+      opt.groups, ad);
+  out.timings.boundary = since(t_boundary);
+
+  // 5. The domain: the field completed by the bound handles (the bones as clipped), the
+  // bands, the mesh.
+  const auto t_domain = Clock::now();
+  sizing.build(clipped.H, mo);
   // The bands: within the gap and half an element of both the part and the bound solid,
   // and half an element around the part (an open hair card gets a volume).
   std::vector<double> shell(static_cast<size_t>(nc), 0.0);
@@ -847,15 +860,6 @@ CharacterWeights character_weights(const std::vector<SurfacePart>& parts, const 
       mo.bridges.push_back(std::move(b));
     }
   }
-  out.timings.domain = since(t_start);
-  const auto t_boundary = Clock::now();
-  const Clipped clipped = clip_handles(
-      H, solid, Vm, Fm, [&](const Vec3& p) { return std::min(0.5 * sizing.at(p), 0.02 * diag); },
-      diag, opt.groups, ad);
-  out.timings.boundary = since(t_boundary);
-
-  // 5. The domain.
-  const auto t_domain = Clock::now();
   out.domain = detail::mesh_surface_3d(Vm, Fm, clipped.H, mo, sizing);
   for (const std::string& note : out.domain.report.notes) {
     if (note.rfind("dropped a component", 0) == 0)

@@ -523,7 +523,8 @@ MeshedDomain mesh_impl(const Eigen::MatrixXd& V_in, const Eigen::MatrixXi& F_in,
   std::unique_ptr<detail::DomainSizing> own_sizing;
   const detail::DomainSizing* sizing = cage_domain ? nullptr : given;
   if (!sizing && opt.graded && !cage_domain) {
-    own_sizing = std::make_unique<detail::DomainSizing>(V_in, F, comp, shape_wn, H, opt);
+    own_sizing = std::make_unique<detail::DomainSizing>(V_in, F, comp, shape_wn);
+    own_sizing->build(H, opt);
     sizing = own_sizing.get();
   }
   if (sizing) rep.notes.push_back(sizing->describe());

@@ -176,9 +176,11 @@ void SizeField::refine_node(SizeOctree& t, int node, const std::vector<int>& lis
 }
 
 DomainSizing::DomainSizing(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F,
-                           const std::vector<int>& component, const Solid& solid, const Handles& H,
-                           const MeshingOptions& opt) {
-  const Vec3 lo = V.colwise().minCoeff().transpose(), hi = V.colwise().maxCoeff().transpose();
+                           const std::vector<int>& component, const Solid& solid)
+    : solid_(&solid), surface_vertices_(V.rows()) {
+  lo_ = V.colwise().minCoeff().transpose();
+  hi_ = V.colwise().maxCoeff().transpose();
+  const Vec3 lo = lo_, hi = hi_;
   const double diag = (hi - lo).norm();
   const double cap = kCap * diag;
   const double floor_h = 1e-4 * diag;
@@ -197,7 +199,8 @@ DomainSizing::DomainSizing(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F,
     if (!internal[static_cast<size_t>(f)]) outer.push_back(static_cast<int>(f));
   if (outer.empty())
     for (Eigen::Index f = 0; f < F.rows(); ++f) outer.push_back(static_cast<int>(f));
-  const TriangleBvh bvh(V, F, outer);
+  bvh_ = std::make_unique<TriangleBvh>(V, F, outer);
+  const TriangleBvh& bvh = *bvh_;
 
   // 2. Points on the bounding faces (centroids of sub-triangles no larger than a cell),
   // one per cell of a grid.
@@ -256,7 +259,6 @@ DomainSizing::DomainSizing(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F,
   });
   const Eigen::VectorXd wmid = solid.evaluate(mid);
   std::vector<SizeSource> sources;
-  long thin_sources = 0;
   for (long i = 0; i < np; ++i) {
     double thickness = INFINITY, gap = INFINITY;
     for (int side = 0; side < 2; ++side) {
@@ -276,10 +278,27 @@ DomainSizing::DomainSizing(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F,
     }
     h = std::max(h, floor_h);
     if (!(h < cap)) continue;
-    thin_sources += h < 0.25 * cap;
+    thin_sources_ += h < 0.25 * cap;
     sources.push_back({pts[static_cast<size_t>(i)].p, h, kind});
   }
 
+  sources_ = std::move(sources);
+}
+
+double DomainSizing::surface_size(const Vec3& p) const {
+  double f = kCap * (hi_ - lo_).norm();
+  for (const SizeSource& s : sources_) f = std::min(f, s.h + kGradation * (p - s.p).norm());
+  return f;
+}
+
+void DomainSizing::build(const Handles& H, const MeshingOptions& opt) {
+  const Vec3 lo = lo_, hi = hi_;
+  const double diag = (hi - lo).norm();
+  const double cap = kCap * diag;
+  const double floor_h = 1e-4 * diag;
+  const Solid& solid = *solid_;
+  const TriangleBvh& bvh = *bvh_;
+  std::vector<SizeSource> sources = sources_;
   // 4. Bones and joints: the depth under the skin.
   std::vector<std::pair<Vec3, bool>> hp;  // (point, is a joint)
   for (Eigen::Index j = 0; j < H.P.size(); ++j) hp.emplace_back(H.C.row(H.P(j)).transpose(), true);
@@ -331,7 +350,7 @@ DomainSizing::DomainSizing(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F,
                          hp[i].second ? kJointReach * depth[i] : 0.0});
     }
   }
-  sources_ = sources;
+  all_sources_ = sources;
   const SizeField field(std::move(sources), kGradation);
   finest_ = std::isfinite(field.min_source()) ? field.min_source() : cap;
 
@@ -384,12 +403,12 @@ DomainSizing::DomainSizing(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F,
     } else {
       // The surface's vertex count, raised where the features need more, up to three
       // times the surface's count (then the whole field is scaled up: a rougher answer).
-      const double nv = static_cast<double>(V.rows());
+      const double nv = static_cast<double>(surface_vertices_);
       const double lo_budget = std::max<double>(kDefaultMin, kDefaultPerVertex * nv);
       const double hi_budget =
           std::min<double>(kDefaultMax, std::max<double>(kDefaultMin, kDefaultMaxPerVertex * nv));
       points = std::min(lo_budget, hi_budget);
-      budget = "the default for " + std::to_string(V.rows()) + " surface vertices";
+      budget = "the default for " + std::to_string(surface_vertices_) + " surface vertices";
       if (need > points) {
         points = std::min(need, std::max(points, hi_budget));
         budget += " (raised to " + std::to_string(static_cast<long>(points)) +
@@ -421,7 +440,7 @@ DomainSizing::DomainSizing(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F,
   tree_ = field.refine(centre.array() - 0.5 * root, root, bulk_, scale_, min_size, solid, bvh);
   estimate_ = static_cast<long>(estimate(bulk_, scale_));
   describe_ = "graded domain: element edges from " + fmt(scale_ * finest_) + " to " +
-              fmt(scale_ * bulk_) + " (" + std::to_string(thin_sources) +
+              fmt(scale_ * bulk_) + " (" + std::to_string(thin_sources_) +
               " surface points thinner than the bulk, " + std::to_string(joint_sources) +
               " joints), about " + std::to_string(estimate_) + " vertices for " + budget;
 }

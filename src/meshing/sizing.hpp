@@ -10,6 +10,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -80,21 +81,30 @@ class SizeField {
 // more where the features need it: every part a few elements across).
 class DomainSizing {
  public:
+  // The surface's sources (thickness, gaps); keeps a reference to solid.
   DomainSizing(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F,
-               const std::vector<int>& component, const Solid& solid, const Handles& H,
-               const MeshingOptions& opt);
+               const std::vector<int>& component, const Solid& solid);
+  // The field of the surface alone at p (before build: what a clipped bone end uses).
+  double surface_size(const Eigen::Vector3d& p) const;
+  // Adds the handles' sources, chooses the budget and builds the octree.
+  void build(const Handles& H, const MeshingOptions& opt);
   // The element edge wanted at p.
   double at(const Eigen::Vector3d& p) const { return tree_.size_at(p); }
   const SizeOctree& tree() const { return tree_; }
-  const std::vector<SizeSource>& sources() const { return sources_; }
+  const std::vector<SizeSource>& sources() const { return all_sources_; }
   long estimated_vertices() const { return estimate_; }
   double bulk() const { return bulk_ * scale_; }
   double finest() const { return finest_; }
   std::string describe() const { return describe_; }
 
  private:
+  const Solid* solid_;
+  long surface_vertices_;
+  Eigen::Vector3d lo_, hi_;
+  std::unique_ptr<TriangleBvh> bvh_;
+  std::vector<SizeSource> sources_, all_sources_;  // the surface's; with the handles'
+  long thin_sources_ = 0;
   SizeOctree tree_;
-  std::vector<SizeSource> sources_;
   long estimate_ = 0;
   double bulk_ = 0.0, scale_ = 1.0, finest_ = 0.0;
   std::string describe_;

@@ -57,8 +57,17 @@ void expect_binds(const Rig& rig, int elements, const std::string& what) {
     EXPECT_LE(W.maxCoeff(), 1.0);
     EXPECT_LT((W.rowwise().sum().array() - 1.0).abs().maxCoeff(), 1e-9);
   }
-  for (Eigen::Index g = 0; g < cw.bc.bc.cols(); ++g)
-    EXPECT_GT(cw.bc.bc.col(g).maxCoeff(), 0.999) << what << " " << elements << " group " << g;
+  // Every weight function is 1 somewhere, but those the path reports as not bound (end
+  // joints outside the skin), which are 0 everywhere.
+  long unbound = 0;
+  for (const bbw::Adaptation& a : cw.adaptations) unbound += a.kind == "unbound_handle";
+  long zero = 0;
+  for (Eigen::Index g = 0; g < cw.bc.bc.cols(); ++g) {
+    if (cw.bc.bc.col(g).maxCoeff() > 0.999) continue;
+    ++zero;
+    for (const Eigen::MatrixXd& W : cw.W) EXPECT_EQ(W.col(g).maxCoeff(), 0.0) << what;
+  }
+  EXPECT_LE(zero, unbound) << what << " " << elements;
   for (const bbw::Adaptation& a : cw.adaptations)
     EXPECT_EQ(a.message.find("outside the meshed domain"), std::string::npos)
         << what << " " << elements << ": " << a.message;
