@@ -58,6 +58,18 @@ CharacterWeights bind_character(const std::vector<SurfacePart>& parts, const Han
   }
 }
 
+// The domain per part: the tets whose centroid is inside it, their vertices and mean edge.
+nlohmann::json part_domain_json(const std::vector<SurfacePart>& parts, const CharacterWeights& cw) {
+  nlohmann::json js = nlohmann::json::array();
+  for (size_t i = 0; i < parts.size() && i < cw.part_domain.size(); ++i)
+    js.push_back({{"name", parts[i].name},
+                  {"vertices", parts[i].V.rows()},
+                  {"domain_vertices", cw.part_domain[i].vertices},
+                  {"domain_tets", cw.part_domain[i].tets},
+                  {"domain_mean_edge", cw.part_domain[i].mean_edge}});
+  return js;
+}
+
 void print_adaptations(const char* cmd, const std::vector<std::string>& notes,
                        const std::vector<Adaptation>& ads) {
   constexpr size_t kShown = 20;
@@ -140,8 +152,17 @@ int run_rig(const RigArgs& a) {
       ads.push_back({{"kind", x.kind}, {"message", x.message}});
     j["adaptations"] = ads;
     nlohmann::json parts = nlohmann::json::array();
-    for (const GltfPart& p : rig.parts)
-      parts.push_back({{"name", p.name}, {"vertices", p.V.rows()}, {"triangles", p.F.rows()}});
+    for (size_t i = 0; i < rig.parts.size(); ++i) {
+      const GltfPart& p = rig.parts[i];
+      nlohmann::json pj = {{"name", p.name}, {"vertices", p.V.rows()}, {"triangles", p.F.rows()}};
+      if (i < cw.part_domain.size()) {
+        const PartDomain& pd = cw.part_domain[i];
+        pj["domain_vertices"] = pd.vertices;
+        pj["domain_tets"] = pd.tets;
+        pj["domain_mean_edge"] = pd.mean_edge;
+      }
+      parts.push_back(pj);
+    }
     j["parts"] = parts;
     j["influences"] = a.influences;
     j["max_truncation_deviation"] = wr.max_deviation;
@@ -224,6 +245,10 @@ int run_bench_rig(const BenchRigArgs& a) {
   std::fprintf(stderr, "bench rig: domain %ld vertices, %ld tets (%s)\n",
                static_cast<long>(cw.domain.domain.V.rows()),
                static_cast<long>(cw.domain.domain.T.rows()), cw.domain.report.method.c_str());
+  for (size_t i = 0; i < parts.size() && i < cw.part_domain.size(); ++i)
+    std::fprintf(stderr, "bench rig:   part %s: %ld domain vertices, %ld tets, mean edge %.3g\n",
+                 parts[i].name.c_str(), cw.part_domain[i].vertices, cw.part_domain[i].tets,
+                 cw.part_domain[i].mean_edge);
   std::fprintf(stderr, "bench rig: %s; %zu adaptations\n", cw.result.brief_report().c_str(),
                cw.adaptations.size());
   const std::pair<const char*, double> stages[] = {
@@ -247,6 +272,7 @@ int run_bench_rig(const BenchRigArgs& a) {
                       {"threads", cw.result.threads},
                       {"adaptations", cw.adaptations.size()}};
   for (const auto& [name, s] : stages) j[std::string(name) + "_s"] = s;
+  j["part_domain"] = part_domain_json(parts, cw);
   j["embed_fraction"] = total > 0 ? t.embed / total : 0.0;
   if (a.quality && cw.result.ok()) {
     // The same command on a domain of 4x the elements: |dW| at every input vertex.
@@ -275,6 +301,10 @@ int run_bench_rig(const BenchRigArgs& a) {
         any = cw.W[p].col(g).maxCoeff() > 0.0 || ref.W[p].col(g).maxCoeff() > 0.0;
       bound_functions += any;
     }
+    // Per part: the share of its vertices over 0.05 and its largest difference; the worst
+    // part is the one with the largest share (then the largest difference).
+    std::vector<long> part_over(cw.W.size(), 0);
+    std::vector<double> part_max(cw.W.size(), 0.0);
     for (size_t p = 0; p < cw.W.size(); ++p) {
       const Eigen::MatrixXd D = (cw.W[p] - ref.W[p]).cwiseAbs();
       sum += D.sum();
@@ -285,8 +315,23 @@ int run_bench_rig(const BenchRigArgs& a) {
         sum_vmax += m;
         ++rows;
         over += m > 0.05;
+        part_over[p] += m > 0.05;
+        part_max[p] = std::max(part_max[p], m);
         if (m > worst) worst = m, worst_part = p, worst_v = v, worst_g = g;
       }
+    }
+    nlohmann::json per_part = nlohmann::json::array();
+    size_t bad = 0;
+    auto share = [&](size_t p) {
+      return static_cast<double>(part_over[p]) /
+             static_cast<double>(std::max<Eigen::Index>(1, cw.W[p].rows()));
+    };
+    for (size_t p = 0; p < cw.W.size(); ++p) {
+      per_part.push_back({{"name", parts[p].name},
+                          {"vertices", cw.W[p].rows()},
+                          {"fraction_over_0_05", share(p)},
+                          {"max_dw", part_max[p]}});
+      if (share(p) > share(bad) || (share(p) == share(bad) && part_max[p] > part_max[bad])) bad = p;
     }
     const Eigen::Vector3d x = parts[worst_part].V.row(worst_v).transpose();
     std::string func =
@@ -315,6 +360,10 @@ int run_bench_rig(const BenchRigArgs& a) {
                      static_cast<double>(std::max<Eigen::Index>(1, cw.domain.domain.T.rows())),
                  t_ref, mean, mean_vmax, 100.0 * static_cast<double>(over) / std::max(1L, rows),
                  worst, where);
+    if (!cw.W.empty())
+      std::fprintf(stderr, "bench rig: worst part %s (%ld vertices): %.1f%% over 0.05, max %.3f\n",
+                   parts[bad].name.c_str(), static_cast<long>(cw.W[bad].rows()), 100.0 * share(bad),
+                   part_max[bad]);
     j["quality"] = {{"reference_elements", ref.domain.domain.T.rows()},
                     {"reference_s", t_ref},
                     {"mean_abs_dw", mean},
@@ -322,7 +371,9 @@ int run_bench_rig(const BenchRigArgs& a) {
                     {"mean_vertex_max_dw", mean_vmax},
                     {"fraction_over_0_05", static_cast<double>(over) / std::max(1L, rows)},
                     {"max_dw", worst},
-                    {"max_where", where}};
+                    {"max_where", where},
+                    {"worst_part", cw.W.empty() ? "" : parts[bad].name},
+                    {"parts", per_part}};
   }
   std::printf("%s\n", j.dump().c_str());
   return cw.result.ok() ? kOk : kNotConverged;

@@ -31,7 +31,7 @@ constexpr double kCap = 1.0 / 8.0;
 // The default budget: domain vertices per surface vertex, within [lo, hi].
 constexpr double kDefaultPerVertex = 1.0;
 constexpr double kDefaultMaxPerVertex = 3.0;
-constexpr long kDefaultMin = 3000, kDefaultMax = 30000;
+constexpr long kDefaultMin = 3000, kDefaultMax = 12000;
 // A source keeps a child cube's list when it can bring the field there below this many
 // child sizes (exact values where a leaf can be refined: within 2.5 of its size).
 constexpr double kKeep = 2.5;
