@@ -209,7 +209,7 @@ int run_bench_weights(const BenchWeightsArgs& a) {
   double best_unc = INFINITY, best_bbw = INFINITY, max_kkt = 0.0, max_bound = 0.0;
   int max_iter = 0, threads = 1;
   long total_iter = 0, local_iter = 0;
-  double warm = 0.0, active = 0.0, certify = 0.0;
+  double warm = 0.0, active = 0.0, certify = 0.0, analyse = 0.0;
   int admm_run = 0;
   SolveStatus status = SolveStatus::converged;
   for (int r = 0; r < a.repeat; ++r) {
@@ -234,6 +234,7 @@ int run_bench_weights(const BenchWeightsArgs& a) {
     admm_run = res.admm_iterations;
     active = res.timings.active_set;
     certify = res.timings.certify;
+    analyse = res.timings.analyse;
     std::fprintf(stderr, "run %d: unconstrained %.4f s, bbw %.4f s (%s)\n", r + 1, u.seconds_solve,
                  t, res.brief_report().c_str());
   }
@@ -257,6 +258,7 @@ int run_bench_weights(const BenchWeightsArgs& a) {
                       {"total_iterations", total_iter},
                       {"local_iterations", local_iter},
                       {"admm_iterations", admm_run},
+                      {"analyse_s", analyse},
                       {"warm_start_s", warm},
                       {"active_set_s", active},
                       {"certify_s", certify},

@@ -31,7 +31,8 @@ void add_solver_options(CLI::App* app, BbwOptions& opt, std::string& normalize,
       ->check(CLI::IsMember({"divide", "none", "constraint"}))
       ->capture_default_str();
   app->add_option("--accuracy", opt.accuracy,
-                  "stop each handle once its certified bound on max |w - w*| is at most this "
+                  "certified bound on max |W - W*| of the weights returned (after divide): each "
+                  "handle stops once it holds "
                   "(0: off; docs/certificate.md)")
       ->check(CLI::NonNegativeNumber)
       ->capture_default_str();
@@ -83,7 +84,8 @@ void add_solver_options(CLI::App* app, BbwOptions& opt, std::string& normalize,
                   "refuse, before factorising, a solve estimated to need more memory than this "
                   "(e.g. 8G; 0: no limit; default: the memory available now)");
   app->add_option("--time-limit", opt.time_limit,
-                  "stop after this many seconds (exit 3, nothing written; 0: none)")
+                  "stop after this many seconds (0: none); weights certified within 1/255 are "
+                  "written with a warning, else exit 3")
       ->check(CLI::NonNegativeNumber)
       ->capture_default_str();
 }
