@@ -222,7 +222,13 @@ HandleReport solve_column(const Problem& P, int j, const Eigen::VectorXd& r,
     const double kkt = projected_norm(xc, g, rounding) / denom;
     const bool kkt_ok = opt.tol <= 0.0 || kkt <= opt.tol;
     double bound = INFINITY;
-    if (opt.accuracy > 0.0) {
+    // The bound costs two compensated products and a solve with the full factor, and scales
+    // with the KKT residual between iterations: it is computed at the start, once the
+    // residual is within 10x of where the last bound puts the accuracy, and every fourth
+    // iteration (so the best iterate stays known).
+    const bool want_bound =
+        start || !(best_bound < INFINITY) || kkt <= 10.0 * tol || it % 4 == 0 || it == opt.max_iter;
+    if (opt.accuracy > 0.0 && want_bound) {
       bound = error_bound_at(P, j, r, xc, context);
       if (opt.tol <= 0.0 && std::isfinite(bound) && bound > 0.0 && kkt > 0.0)
         tol = std::clamp(kkt * opt.accuracy / bound, 1e-16, 1e-2);
@@ -231,7 +237,7 @@ HandleReport solve_column(const Problem& P, int j, const Eigen::VectorXd& r,
         best_kkt = kkt;
         best = xc;
       }
-    } else if (kkt < best_kkt) {
+    } else if (opt.accuracy <= 0.0 && kkt < best_kkt) {
       best_kkt = kkt;
       best = xc;
     }
