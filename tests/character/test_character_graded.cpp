@@ -7,10 +7,14 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <cstdlib>
+#include <filesystem>
 #include <string>
 #include <vector>
 
 #include "bbw/character.hpp"
+#include "bbw/gltf_rig.hpp"
+#include "bbw/render.hpp"
 #include "character/character_fixtures.hpp"
 
 namespace {
@@ -129,3 +133,64 @@ TEST(CharacterGraded, PartsThinnerThanUniformElementsBindWithEveryBoneEmbedded) 
 }
 
 }  // namespace
+
+// The picture of a finger's weights in docs/characters.md: the left pinky's base joint
+// weight on the left hand of the procedural character, from two rigged glTFs (`bbw demo
+// --example character` before and after the graded domains). Run only for the figure:
+//   BBW_FINGER_BEFORE=old/character_rigged.glb BBW_FINGER_AFTER=new/character_rigged.glb
+//   BBW_FINGER_FIGURE=docs/finger-weights.png bbw_tests --gtest_filter=CharacterGraded.Finger*
+TEST(CharacterGraded, FingerWeightsFigure) {
+  const char* before = std::getenv("BBW_FINGER_BEFORE");
+  const char* after = std::getenv("BBW_FINGER_AFTER");
+  const char* figure = std::getenv("BBW_FINGER_FIGURE");
+  if (!before || !after || !figure) GTEST_SKIP() << "only for the figure (see the comment)";
+  std::vector<bbw::Image> tiles;
+  std::vector<std::string> labels;
+  for (const char* path : {before, after}) {
+    const bbw::GltfRig rig = bbw::read_gltf_rig(path);
+    int joint = -1;
+    for (size_t j = 0; j < rig.joints.size(); ++j)
+      if (rig.joints[j].name == "LeftHandPinky1") joint = static_cast<int>(j);
+    ASSERT_GE(joint, 0);
+    const bbw::GltfPart* body = nullptr;
+    for (const bbw::GltfPart& p : rig.parts)
+      if (p.name.find("'Body'") != std::string::npos && (!body || p.V.rows() > body->V.rows()))
+        body = &p;
+    ASSERT_NE(body, nullptr);
+    Eigen::VectorXd w = Eigen::VectorXd::Zero(body->V.rows());
+    for (Eigen::Index v = 0; v < body->V.rows(); ++v)
+      for (Eigen::Index k = 0; k < body->J.cols(); ++k)
+        if (body->J(v, k) == joint) w(v) += body->W(v, k);
+    // The left hand: faces with every corner past the wrist.
+    std::vector<Eigen::RowVector3i> faces;
+    for (Eigen::Index f = 0; f < body->F.rows(); ++f) {
+      bool hand = true;
+      for (int k = 0; k < 3; ++k) hand &= body->V(body->F(f, k), 0) > 0.74;
+      if (hand) faces.push_back(body->F.row(f));
+    }
+    ASSERT_FALSE(faces.empty());
+    // Only the hand's vertices, so the tile frames the hand.
+    std::vector<int> map(static_cast<size_t>(body->V.rows()), -1);
+    std::vector<int> used;
+    Eigen::MatrixXi F(static_cast<Eigen::Index>(faces.size()), 3);
+    for (size_t f = 0; f < faces.size(); ++f)
+      for (int k = 0; k < 3; ++k) {
+        int& m = map[static_cast<size_t>(faces[f](k))];
+        if (m < 0) {
+          m = static_cast<int>(used.size());
+          used.push_back(faces[f](k));
+        }
+        F(static_cast<Eigen::Index>(f), k) = m;
+      }
+    Eigen::MatrixXd V(static_cast<Eigen::Index>(used.size()), 3);
+    Eigen::VectorXd s(static_cast<Eigen::Index>(used.size()));
+    for (size_t i = 0; i < used.size(); ++i) {
+      V.row(static_cast<Eigen::Index>(i)) = body->V.row(used[i]);
+      s(static_cast<Eigen::Index>(i)) = w(used[i]);
+    }
+    tiles.push_back(bbw::render_scalar(V, F, s, 420));
+    labels.push_back(path == before ? "before" : "after");
+  }
+  bbw::write_png(figure, bbw::contact_sheet(tiles, labels, 2, true));
+  EXPECT_TRUE(std::filesystem::exists(figure));
+}
