@@ -23,7 +23,6 @@ constexpr double kGap = 1.0;
 // weights change fastest around joints, over about that depth).
 constexpr double kBone = 0.3;
 constexpr double kJoint = 0.2;
-constexpr double kJointReach = 1.0;
 // Sizes grow by at most this per unit distance.
 constexpr double kGradation = 0.5;
 // The largest element edge, as a fraction of the bounding-box diagonal.
@@ -345,24 +344,45 @@ void DomainSizing::build(const Handles& H, const MeshingOptions& opt) {
       const double h = std::max((hp[i].second ? kJoint : kBone) * depth[i], floor_h);
       if (!(h < cap)) continue;
       joint_sources += hp[i].second;
-      // A joint's size holds within its depth around it: the weights turn over there.
       sources.push_back({hp[i].first, h, hp[i].second ? SizeSource::joint : SizeSource::bone,
-                         hp[i].second ? kJointReach * depth[i] : 0.0});
+                         hp[i].second ? depth[i] : 0.0});
     }
   }
-  all_sources_ = sources;
-  const SizeField field(std::move(sources), kGradation);
-  finest_ = std::isfinite(field.min_source()) ? field.min_source() : cap;
-
   // 5. A reference octree (bulk at the cap) and its inside cubes: the quadrature that
   // estimates how many vertices a (bulk, scale) gives.
   const double extent = (hi - lo).maxCoeff() * 1.002 + 1e-12 * diag;
   const Vec3 centre = 0.5 * (lo + hi);
   const double min_size = 0.5 * floor_h;
-  const SizeOctree ref =
-      field.refine(centre.array() - 0.5 * extent, extent, cap, 1.0, min_size, solid, bvh);
+  // Domain vertices per inside leaf: the surface points, and the points TetGen adds for
+  // quality (measured on the arm and the procedural character).
+  constexpr double kVerticesPerLeaf = 1.8;
   std::vector<std::pair<double, double>> cells;  // (volume, f) of the inside leaves
-  {
+  auto estimate = [&](double bulk, double scale) {
+    double sum = 0.0;
+    for (const auto& [vol, f] : cells) {
+      const double k = f < bulk ? std::ceil(std::log2(bulk / f) - 1e-9) : 0.0;
+      const double s = scale * bulk * std::exp2(-k);
+      sum += vol / (s * s * s);
+    }
+    return kVerticesPerLeaf * sum;
+  };
+  // A joint where bones meet holds its size over a ball of its depth (the weights turn
+  // over there), when the model can afford it: where that alone would need more than
+  // kDefaultMaxPerVertex domain vertices per surface vertex (a character's many finger
+  // joints), the joints are points.
+  std::unique_ptr<SizeField> field_ptr;
+  std::string joints_note;
+  for (const bool balls : {true, false}) {
+    std::vector<SizeSource> src = sources;
+    if (!balls)
+      for (SizeSource& x : src) x.r = 0.0;
+    all_sources_ = src;
+    field_ptr = std::make_unique<SizeField>(std::move(src), kGradation);
+    const SizeField& field = *field_ptr;
+    finest_ = std::isfinite(field.min_source()) ? field.min_source() : cap;
+    const SizeOctree ref =
+        field.refine(centre.array() - 0.5 * extent, extent, cap, 1.0, min_size, solid, bvh);
+    cells.clear();
     Eigen::MatrixXd Q(static_cast<Eigen::Index>(ref.leaves().size()), 3);
     for (size_t i = 0; i < ref.leaves().size(); ++i)
       Q.row(static_cast<Eigen::Index>(i)) =
@@ -373,19 +393,14 @@ void DomainSizing::build(const Handles& H, const MeshingOptions& opt) {
       const SizeOctree::Node& n = ref.nodes()[static_cast<size_t>(ref.leaves()[i])];
       cells.emplace_back(n.size * n.size * n.size, n.f);
     }
+    const double afford = std::max<double>(
+        kDefaultMin, kDefaultMaxPerVertex * static_cast<double>(surface_vertices_));
+    const double need = estimate(cap, 1.0);
+    if (!balls || joint_sources == 0 || need <= afford) break;
+    joints_note = "; joints as points (balls around them would need " +
+                  std::to_string(static_cast<long>(need)) + " vertices)";
   }
-  // Domain vertices per inside leaf: the surface points, and the points TetGen adds for
-  // quality (measured on the arm and the procedural character).
-  constexpr double kVerticesPerLeaf = 1.8;
-  auto estimate = [&](double bulk, double scale) {
-    double sum = 0.0;
-    for (const auto& [vol, f] : cells) {
-      const double k = f < bulk ? std::ceil(std::log2(bulk / f) - 1e-9) : 0.0;
-      const double s = scale * bulk * std::exp2(-k);
-      sum += vol / (s * s * s);
-    }
-    return kVerticesPerLeaf * sum;
-  };
+  const SizeField& field = *field_ptr;
   // 6. The budget.
   std::string budget;
   double points = 0.0;
@@ -442,7 +457,8 @@ void DomainSizing::build(const Handles& H, const MeshingOptions& opt) {
   describe_ = "graded domain: element edges from " + fmt(scale_ * finest_) + " to " +
               fmt(scale_ * bulk_) + " (" + std::to_string(thin_sources_) +
               " surface points thinner than the bulk, " + std::to_string(joint_sources) +
-              " joints), about " + std::to_string(estimate_) + " vertices for " + budget;
+              " joints), about " + std::to_string(estimate_) + " vertices for " + budget +
+              joints_note;
 }
 
 }  // namespace bbw::detail
