@@ -84,10 +84,12 @@ TEST(CharacterSweep, ProceduralCharacterBindsOnCoarseDomains) {
 }
 
 TEST(HeavyCharacterSweep, ArmAndCharacterBindFrom2000To200000Elements) {
-  const Rig arm = shared_arm();
-  for (int n : {2000, 20000, 200000}) expect_binds(arm, n, "arm");
   const Rig character = procedural_character();
   for (int n : {20000, 200000}) expect_binds(character, n, "character");
+  if (!fs::exists(std::string(BBW_SHARED_DATA) + "/rigs/arm.obj"))
+    GTEST_SKIP() << "the arm: no shared data at " << BBW_SHARED_DATA << " (the character passed)";
+  const Rig arm = shared_arm();
+  for (int n : {2000, 20000, 200000}) expect_binds(arm, n, "arm");
 }
 
 }  // namespace
