@@ -339,7 +339,8 @@ Weights are computed in the bind pose, in the space the inverse bind matrices de
         so.progress = nullptr;
         d["report"] = weights_report(in, so, cw.result);
         d["meshing"] = meshing_report_dict(cw.domain.report);
-        d["written"] = cw.result.usable() ? py::object(write_report_dict(wr)) : py::object(py::none());
+        d["written"] =
+            cw.result.usable() ? py::object(write_report_dict(wr)) : py::object(py::none());
         py::dict t;
         t["domain_s"] = cw.timings.domain;
         t["boundary_s"] = cw.timings.boundary;

@@ -130,8 +130,7 @@ TEST_F(Cli, ShortOfTheAccuracyButUsableIsWrittenWithAWarning) {
                            dir_);
   EXPECT_EQ(r.code, 0) << r.err;
   EXPECT_TRUE(fs::exists(p("W.dmat")));
-  EXPECT_NE(r.err.find("warning: the weights are certified to within"), std::string::npos)
-      << r.err;
+  EXPECT_NE(r.err.find("warning: the weights are certified to within"), std::string::npos) << r.err;
   EXPECT_NE(r.err.find("the asked 1.00e-14 (stopped at the iteration limit)"), std::string::npos)
       << r.err;
 }
