@@ -44,6 +44,48 @@ SurfacePart part_from(py::handle p, size_t i) {
 }
 
 }  // namespace
+
+// What bbw.character_weights and bbw.rig both return of a character solve: the weights
+// per part (moved out of cw), the adaptations, the status and its certificate, the
+// report (`names`: the weight functions' names, empty for none) and the stage timings.
+void add_character_weights(py::dict& d, CharacterWeights& cw, const BbwOptions& solve,
+                           std::vector<std::string> names) {
+  py::list W;
+  for (Eigen::MatrixXd& w : cw.W) W.append(py::cast(std::move(w)));
+  d["W"] = W;
+  py::list ad;
+  for (const Adaptation& a : cw.adaptations) {
+    py::dict e;
+    e["kind"] = a.kind;
+    e["message"] = a.message;
+    ad.append(e);
+  }
+  d["adaptations"] = ad;
+  d["status"] = std::string(to_string(cw.result.status));
+  d["ok"] = cw.result.ok();
+  d["usable"] = cw.result.usable();
+  d["shortfall"] = cw.result.shortfall(solve.accuracy, solve.tol);
+  d["kkt"] = cw.result.kkt;
+  d["error_bound"] = finite_or_none(cw.result.error_bound);
+  d["brief"] = cw.result.brief_report();
+  WeightsReportInput in;
+  in.dim = 3;
+  in.vertices = cw.domain.domain.V.rows();
+  in.elements = cw.domain.domain.T.rows();
+  in.constrained_vertices = cw.bc.b.size();
+  in.handles = &cw.domain.handles;
+  in.names = std::move(names);
+  BbwOptions so = solve;
+  so.progress = nullptr;
+  d["report"] = weights_report(in, so, cw.result);
+  py::dict t;
+  t["domain_s"] = cw.timings.domain;
+  t["boundary_s"] = cw.timings.boundary;
+  t["solve_s"] = cw.timings.solve;
+  t["embed_s"] = cw.timings.embed;
+  t["total_s"] = cw.timings.total;
+  d["timings"] = t;
+}
 #endif
 
 void bind_character(py::module_& m) {
@@ -80,46 +122,13 @@ void bind_character(py::module_& m) {
         }
         pr.rethrow();
         py::dict d;
-        py::list W;
-        for (Eigen::MatrixXd& w : cw.W) W.append(py::cast(std::move(w)));
-        d["W"] = W;
-        py::list ad;
-        for (const Adaptation& a : cw.adaptations) {
-          py::dict e;
-          e["kind"] = a.kind;
-          e["message"] = a.message;
-          ad.append(e);
-        }
-        d["adaptations"] = ad;
-        d["status"] = std::string(to_string(cw.result.status));
-        d["ok"] = cw.result.ok();
-        d["usable"] = cw.result.usable();
-        d["shortfall"] = cw.result.shortfall(o.solve.accuracy, o.solve.tol);
-        d["kkt"] = cw.result.kkt;
-        d["error_bound"] = finite_or_none(cw.result.error_bound);
-        d["brief"] = cw.result.brief_report();
-        WeightsReportInput in;
-        in.dim = 3;
-        in.vertices = cw.domain.domain.V.rows();
-        in.elements = cw.domain.domain.T.rows();
-        in.constrained_vertices = cw.bc.b.size();
-        in.handles = &cw.domain.handles;
-        BbwOptions so = o.solve;
-        so.progress = nullptr;
-        d["report"] = weights_report(in, so, cw.result);
+        add_character_weights(d, cw, o.solve, {});
         py::dict dom;
         dom["V"] = std::move(cw.domain.domain.V);
         dom["T"] = std::move(cw.domain.domain.T);
         dom["handles"] = std::move(cw.domain.handles);
         dom["report"] = meshing_report_dict(cw.domain.report);
         d["domain"] = dom;
-        py::dict t;
-        t["domain_s"] = cw.timings.domain;
-        t["boundary_s"] = cw.timings.boundary;
-        t["solve_s"] = cw.timings.solve;
-        t["embed_s"] = cw.timings.embed;
-        t["total_s"] = cw.timings.total;
-        d["timings"] = t;
         return d;
       },
       "parts"_a, "handles"_a, "groups"_a, "strict"_a, "bridge_distance"_a, "progress"_a,

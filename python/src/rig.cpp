@@ -17,6 +17,10 @@ namespace bbw::py_bind {
 BbwOptions solver_options(const py::dict& kw);
 MeshingOptions meshing_options(const py::dict& kw);
 py::dict meshing_report_dict(const MeshingReport& r);
+#ifdef BBW_PY_CHARACTER
+void add_character_weights(py::dict& d, CharacterWeights& cw, const BbwOptions& solve,
+                           std::vector<std::string> names);
+#endif
 
 namespace {
 
@@ -309,45 +313,13 @@ Weights are computed in the bind pose, in the space the inverse bind matrices de
         d["input"] = input;
         d["output"] = cw.result.usable() ? py::object(py::str(output)) : py::object(py::none());
         d["rig"] = rig;
-        py::list W;
-        for (Eigen::MatrixXd& w : cw.W) W.append(py::cast(std::move(w)));
-        d["W"] = W;
-        py::list ad;
-        for (const Adaptation& a : cw.adaptations) {
-          py::dict e;
-          e["kind"] = a.kind;
-          e["message"] = a.message;
-          ad.append(e);
-        }
-        d["adaptations"] = ad;
+        std::vector<std::string> names;
+        for (int j : rig.group_joint) names.push_back(rig.joints[static_cast<size_t>(j)].name);
+        add_character_weights(d, cw, co.solve, std::move(names));
         d["joint_mapping_notes"] = rig.notes;
-        d["status"] = std::string(to_string(cw.result.status));
-        d["ok"] = cw.result.ok();
-        d["usable"] = cw.result.usable();
-        d["shortfall"] = cw.result.shortfall(co.solve.accuracy, co.solve.tol);
-        d["kkt"] = cw.result.kkt;
-        d["error_bound"] = finite_or_none(cw.result.error_bound);
-        d["brief"] = cw.result.brief_report();
-        WeightsReportInput in;
-        in.dim = 3;
-        in.vertices = cw.domain.domain.V.rows();
-        in.elements = cw.domain.domain.T.rows();
-        in.constrained_vertices = cw.bc.b.size();
-        in.handles = &cw.domain.handles;
-        for (int j : rig.group_joint) in.names.push_back(rig.joints[static_cast<size_t>(j)].name);
-        BbwOptions so = co.solve;
-        so.progress = nullptr;
-        d["report"] = weights_report(in, so, cw.result);
         d["meshing"] = meshing_report_dict(cw.domain.report);
         d["written"] =
             cw.result.usable() ? py::object(write_report_dict(wr)) : py::object(py::none());
-        py::dict t;
-        t["domain_s"] = cw.timings.domain;
-        t["boundary_s"] = cw.timings.boundary;
-        t["solve_s"] = cw.timings.solve;
-        t["embed_s"] = cw.timings.embed;
-        t["total_s"] = cw.timings.total;
-        d["timings"] = t;
         return d;
       },
       "input"_a, "output"_a, "exclude_joints"_a, "influences"_a, "weight_bits"_a, "strict"_a,

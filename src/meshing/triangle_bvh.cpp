@@ -82,65 +82,41 @@ double TriangleBvh::ray(const Vec3& o, const Vec3& d, double tmin, double tmax) 
   const Vec3 inv = d.cwiseInverse();
   double best = tmax;
   bool hit = false;
-  int stack[128];
-  int top = 0;
-  stack[top++] = 0;
-  while (top > 0) {
-    const Node& n = nodes_[static_cast<size_t>(stack[--top])];
-    if (!(box_entry(o, inv, n.lo, n.hi, tmin, best) <= best)) continue;
-    if (n.left < 0) {
-      for (int i = n.begin; i < n.end; ++i) {
-        // Moller-Trumbore.
-        const Tri& t = tris_[static_cast<size_t>(i)];
-        const Vec3 e1 = t.b - t.a, e2 = t.c - t.a;
-        const Vec3 p = d.cross(e2);
-        const double det = e1.dot(p);
-        if (det == 0.0) continue;
-        const double inv_det = 1.0 / det;
-        const Vec3 s = o - t.a;
-        const double u = s.dot(p) * inv_det;
-        if (u < 0.0 || u > 1.0) continue;
-        const Vec3 q = s.cross(e1);
-        const double v = d.dot(q) * inv_det;
-        if (v < 0.0 || u + v > 1.0) continue;
-        const double tt = e2.dot(q) * inv_det;
-        if (tt > tmin && tt <= best) {
-          best = tt;
-          hit = true;
-        }
-      }
-    } else if (top + 2 <= 128) {
-      stack[top++] = n.left;
-      stack[top++] = n.right;
-    }
-  }
+  descend([&](const Node& n) { return !(box_entry(o, inv, n.lo, n.hi, tmin, best) <= best); },
+          [&](const Tri& t) {
+            // Moller-Trumbore.
+            const Vec3 e1 = t.b - t.a, e2 = t.c - t.a;
+            const Vec3 p = d.cross(e2);
+            const double det = e1.dot(p);
+            if (det == 0.0) return;
+            const double inv_det = 1.0 / det;
+            const Vec3 s = o - t.a;
+            const double u = s.dot(p) * inv_det;
+            if (u < 0.0 || u > 1.0) return;
+            const Vec3 q = s.cross(e1);
+            const double v = d.dot(q) * inv_det;
+            if (v < 0.0 || u + v > 1.0) return;
+            const double tt = e2.dot(q) * inv_det;
+            if (tt > tmin && tt <= best) {
+              best = tt;
+              hit = true;
+            }
+          },
+          [](const Node&, const Node&) { return true; });
   return hit ? best : INFINITY;
 }
 
 double TriangleBvh::distance(const Vec3& p) const {
   if (tris_.empty()) return INFINITY;
   double best = INFINITY;
-  int stack[128];
-  int top = 0;
-  stack[top++] = 0;
-  while (top > 0) {
-    const Node& n = nodes_[static_cast<size_t>(stack[--top])];
-    if (box_distance2(p, n.lo, n.hi) >= best) continue;
-    if (n.left < 0) {
-      for (int i = n.begin; i < n.end; ++i) {
-        const Tri& t = tris_[static_cast<size_t>(i)];
-        best = std::min(best, (closest_on_triangle(p, t.a, t.b, t.c) - p).squaredNorm());
-      }
-      continue;
-    }
-    if (top + 2 > 128) continue;
-    // Nearer child last, so it is searched first.
-    const Node& l = nodes_[static_cast<size_t>(n.left)];
-    const Node& r = nodes_[static_cast<size_t>(n.right)];
-    const bool left_first = box_distance2(p, l.lo, l.hi) <= box_distance2(p, r.lo, r.hi);
-    stack[top++] = left_first ? n.right : n.left;
-    stack[top++] = left_first ? n.left : n.right;
-  }
+  // The nearer child first.
+  descend([&](const Node& n) { return box_distance2(p, n.lo, n.hi) >= best; },
+          [&](const Tri& t) {
+            best = std::min(best, (closest_on_triangle(p, t.a, t.b, t.c) - p).squaredNorm());
+          },
+          [&](const Node& l, const Node& r) {
+            return box_distance2(p, l.lo, l.hi) <= box_distance2(p, r.lo, r.hi);
+          });
   return std::sqrt(best);
 }
 

@@ -31,6 +31,28 @@ class TriangleBvh {
     int begin = 0, end = 0;     // range in tris_ (leaves)
   };
   int build(int begin, int end);
+  // Depth first from the root: `skip(node)` prunes a node, `leaf(tri)` visits a held
+  // triangle, and an inner node's children go on the stack so that the left one is taken
+  // first where `left_first(left, right)`. Median splits keep the depth under 64 for any
+  // int count, so the stack never fills.
+  template <class Skip, class Leaf, class Order>
+  void descend(Skip&& skip, Leaf&& leaf, Order&& left_first) const {
+    int stack[128];
+    int top = 0;
+    stack[top++] = 0;
+    while (top > 0) {
+      const Node& n = nodes_[static_cast<size_t>(stack[--top])];
+      if (skip(n)) continue;
+      if (n.left < 0) {
+        for (int i = n.begin; i < n.end; ++i) leaf(tris_[static_cast<size_t>(i)]);
+        continue;
+      }
+      const bool l =
+          left_first(nodes_[static_cast<size_t>(n.left)], nodes_[static_cast<size_t>(n.right)]);
+      stack[top++] = l ? n.right : n.left;
+      stack[top++] = l ? n.left : n.right;
+    }
+  }
   std::vector<Tri> tris_;
   std::vector<Node> nodes_;
 };

@@ -198,10 +198,17 @@ bool BbwOptions::is_valid(std::string* why) const {
 }
 
 std::string BbwResult::brief_report() const {
-  int iters = 0, failed = 0;
+  // A handle short of the accuracy either stopped short itself or, with divide, holds its
+  // own bound but carries another's error through the sum: told apart.
+  int iters = 0, failed = 0, carried = 0;
   for (const auto& h : handles) {
     iters = std::max(iters, h.iterations);
-    failed += h.status != SolveStatus::converged;
+    if (h.status == SolveStatus::converged) continue;
+    if (h.status == SolveStatus::max_iterations && h.error_bound <= raw_accuracy &&
+        h.output_error_bound > h.error_bound)
+      ++carried;
+    else
+      ++failed;
   }
   std::ostringstream os;
   os.precision(2);
@@ -209,6 +216,8 @@ std::string BbwResult::brief_report() const {
      << " vertices, max error <= " << std::scientific << error_bound << " (certified), max KKT "
      << kkt << std::defaultfloat << ", max " << iters << " iterations";
   if (failed) os << ", " << failed << " not converged";
+  if (carried)
+    os << ", " << carried << " more above the accuracy through the others' errors (divide)";
   os.precision(3);
   os << ", " << timings.total << " s";
   return os.str();

@@ -50,6 +50,18 @@ def mesh_object(name, V, F):
     return ob
 
 
+def new_armature(name, world):
+    """An armature object `name` at the matrix `world`, active and in Edit Mode (for
+    edit_bones); returns (object, armature data)."""
+    data = bpy.data.armatures.new(name)
+    rig = bpy.data.objects.new(name, data)
+    bpy.context.scene.collection.objects.link(rig)
+    rig.matrix_world = world
+    bpy.context.view_layer.objects.active = rig
+    bpy.ops.object.mode_set(mode="EDIT")
+    return rig, data
+
+
 def select_for_parenting(parts, rig):
     bpy.ops.object.select_all(action="DESELECT")
     for o in parts:

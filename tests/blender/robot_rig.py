@@ -9,7 +9,7 @@ import bpy
 import numpy as np
 from mathutils import Matrix, Vector
 
-from blender_util import mesh_object
+from blender_util import mesh_object, new_armature
 
 
 # --- the robot's mesh: closed parts joined into one object ---------------------------------
@@ -89,12 +89,7 @@ def build():
     size = float(np.linalg.norm(np.ptp(V, axis=0)))
 
     # --- the armature: every bone Deform on (Blender's default), root and pole targets outside --
-    arm_data = bpy.data.armatures.new("RobotRig")
-    rig = bpy.data.objects.new("RobotRig", arm_data)
-    bpy.context.scene.collection.objects.link(rig)
-    rig.matrix_world = world
-    bpy.context.view_layer.objects.active = rig
-    bpy.ops.object.mode_set(mode="EDIT")
+    rig, arm_data = new_armature("RobotRig", world)
     eb = {}
 
     def bone(name, head, tail, parent=None, connect=False):

@@ -20,7 +20,7 @@ from mathutils import Matrix, Quaternion, Vector
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from blender_util import (check, clear_scene, compare_with_deform, install_addon,  # noqa: E402
-                          mesh_object, select_for_parenting, undo_binding, weights_of)
+                          mesh_object, new_armature, select_for_parenting, undo_binding, weights_of)
 
 DATA = os.environ.get("BBW_SHARED_DATA", "")
 ZIP = os.environ["BBW_ADDON_ZIP"]
@@ -59,12 +59,8 @@ V, F = bbw.read_triangle_mesh(arm_obj)
 H = bbw.read_tgf(arm_tgf)
 size = float(np.linalg.norm(np.ptp(V, axis=0)))
 # The armature object is moved and turned, and so is the arm: world transforms matter.
-arm_data = bpy.data.armatures.new("Rig")
-rig = bpy.data.objects.new("Rig", arm_data)
-bpy.context.scene.collection.objects.link(rig)
-rig.matrix_world = Matrix.Translation((0.5, -0.2, 0.1)) @ Matrix.Rotation(0.3, 4, "Z")
-bpy.context.view_layer.objects.active = rig
-bpy.ops.object.mode_set(mode="EDIT")
+rig, arm_data = new_armature(
+    "Rig", Matrix.Translation((0.5, -0.2, 0.1)) @ Matrix.Rotation(0.3, 4, "Z"))
 parents = bbw.bone_parents(H)
 ebones = []
 for i, (a, b) in enumerate(H.BE):

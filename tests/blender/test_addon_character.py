@@ -20,7 +20,8 @@ from mathutils import Matrix, Quaternion, Vector
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from blender_util import (check, clear_scene, compare_with_deform, fail,  # noqa: E402
-                          install_addon, mesh_object, select_for_parenting, undo_binding, unweighted, weights_of)
+                          install_addon, mesh_object, new_armature, select_for_parenting, undo_binding,
+                          unweighted, weights_of)
 
 ZIP, CLI = os.environ["BBW_ADDON_ZIP"], os.environ["BBW_CLI"]
 t_start = time.time()
@@ -35,12 +36,7 @@ children = [[k for k, p in enumerate(parent) if p == j] for j in range(len(names
 to_world = (Matrix.Translation((0.3, -0.5, 0.2)) @ Matrix.Rotation(0.4, 4, "Z")
             @ Matrix.Rotation(np.pi / 2, 4, "X"))
 
-arm_data = bpy.data.armatures.new("Skeleton")
-rig = bpy.data.objects.new("Skeleton", arm_data)
-bpy.context.scene.collection.objects.link(rig)
-rig.matrix_world = to_world
-bpy.context.view_layer.objects.active = rig
-bpy.ops.object.mode_set(mode="EDIT")
+rig, arm_data = new_armature("Skeleton", to_world)
 bone_of = {}
 for j, n in enumerate(names):
     if n.endswith("_End"):

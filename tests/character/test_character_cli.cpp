@@ -16,6 +16,16 @@ namespace fs = std::filesystem;
 
 namespace {
 
+// The same command with --strict exits 2, saying `why`, and writes no W.dmat; removes dir.
+void expect_strict_refuses(const std::string& args, const fs::path& dir, const std::string& why) {
+  fs::remove(dir / "W.dmat");
+  const bbw::test::CliRun s = bbw::test::run_bbw(args + " --strict", dir);
+  EXPECT_EQ(s.code, 2) << s.err;
+  EXPECT_NE(s.err.find(why), std::string::npos) << s.err;
+  EXPECT_FALSE(fs::exists(dir / "W.dmat"));
+  fs::remove_all(dir);
+}
+
 TEST(CharacterCli, EndJointOutsideIsClippedReportedAndRefusedWithStrict) {
   const fs::path dir = fs::temp_directory_path() / ("bbw-char-cli-" + std::to_string(::getpid()));
   fs::create_directories(dir);
@@ -39,12 +49,7 @@ TEST(CharacterCli, EndJointOutsideIsClippedReportedAndRefusedWithStrict) {
   ASSERT_EQ(j["adaptations"].size(), 1u);
   EXPECT_EQ(j["adaptations"][0]["kind"], "joint_clipped");
   EXPECT_GT(j["stages"]["total_s"].get<double>(), 0.0);
-  fs::remove(dir / "W.dmat");
-  const bbw::test::CliRun s = bbw::test::run_bbw(args + " --strict", dir);
-  EXPECT_EQ(s.code, 2) << s.err;
-  EXPECT_NE(s.err.find("strict"), std::string::npos) << s.err;
-  EXPECT_FALSE(fs::exists(dir / "W.dmat"));
-  fs::remove_all(dir);
+  expect_strict_refuses(args, dir, "strict");
 }
 
 TEST(CharacterCli, BoneWithNothingInsideGetsWeightZeroAndIsReported) {
@@ -65,12 +70,7 @@ TEST(CharacterCli, BoneWithNothingInsideGetsWeightZeroAndIsReported) {
   ASSERT_EQ(W.cols(), 3);
   EXPECT_EQ(W.col(0).cwiseAbs().maxCoeff(), 0.0);
   EXPECT_LT((W.rowwise().sum().array() - 1.0).abs().maxCoeff(), 1e-9);
-  fs::remove(dir / "W.dmat");
-  const bbw::test::CliRun s = bbw::test::run_bbw(args + " --strict", dir);
-  EXPECT_EQ(s.code, 2) << s.err;
-  EXPECT_NE(s.err.find("unbound_handle"), std::string::npos) << s.err;
-  EXPECT_FALSE(fs::exists(dir / "W.dmat"));
-  fs::remove_all(dir);
+  expect_strict_refuses(args, dir, "unbound_handle");
 }
 
 }  // namespace

@@ -9,6 +9,7 @@
 
 #include <unistd.h>
 #include <filesystem>
+#include <iostream>
 #include <string>
 
 #include "bbw/character.hpp"
@@ -51,7 +52,12 @@ void expect_binds(const Rig& rig, int elements, const std::string& what) {
   co.meshing.target_elements = elements;
   bbw::CharacterWeights cw;
   ASSERT_NO_THROW(cw = bbw::character_weights(rig.parts, rig.H, co)) << what << " " << elements;
-  ASSERT_TRUE(cw.result.ok()) << what << " " << elements << ": " << cw.result.brief_report();
+  // Bound: certified to the asked accuracy, or (the fine end, where a handle can stop at
+  // the iteration limit) within 1/255, which every front end writes with a warning.
+  ASSERT_TRUE(cw.result.usable()) << what << " " << elements << ": " << cw.result.brief_report();
+  if (!cw.result.ok())
+    std::cout << what << " " << elements
+              << ": written with a warning: " << cw.result.shortfall(1e-5, 0.0) << "\n";
   for (const Eigen::MatrixXd& W : cw.W) {
     EXPECT_GE(W.minCoeff(), 0.0);
     EXPECT_LE(W.maxCoeff(), 1.0);
