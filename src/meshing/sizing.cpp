@@ -367,22 +367,16 @@ void DomainSizing::build(const Handles& H, const MeshingOptions& opt) {
     return kVerticesPerLeaf * sum;
   };
   // A joint where bones meet holds its size over a ball of its depth (the weights turn
-  // over there), when the model can afford it: where that alone would need more than
-  // kDefaultMaxPerVertex domain vertices per surface vertex (a character's many finger
-  // joints), the joints are points.
-  std::unique_ptr<SizeField> field_ptr;
-  std::string joints_note;
-  for (const bool balls : {true, false}) {
-    std::vector<SizeSource> src = sources;
-    if (!balls)
-      for (SizeSource& x : src) x.r = 0.0;
-    all_sources_ = src;
-    field_ptr = std::make_unique<SizeField>(std::move(src), kGradation);
+  // over there). Where the budget cannot afford that, every size is scaled up (step 6)
+  // rather than the balls dropped: on the procedural character the balls at the default
+  // budget give fewer vertices and closer weights than joints as points (docs/characters.md).
+  all_sources_ = sources;
+  const auto field_ptr = std::make_unique<SizeField>(std::move(sources), kGradation);
+  {
     const SizeField& field = *field_ptr;
     finest_ = std::isfinite(field.min_source()) ? field.min_source() : cap;
     const SizeOctree ref =
         field.refine(centre.array() - 0.5 * extent, extent, cap, 1.0, min_size, solid, bvh);
-    cells.clear();
     Eigen::MatrixXd Q(static_cast<Eigen::Index>(ref.leaves().size()), 3);
     for (size_t i = 0; i < ref.leaves().size(); ++i)
       Q.row(static_cast<Eigen::Index>(i)) =
@@ -393,12 +387,6 @@ void DomainSizing::build(const Handles& H, const MeshingOptions& opt) {
       const SizeOctree::Node& n = ref.nodes()[static_cast<size_t>(ref.leaves()[i])];
       cells.emplace_back(n.size * n.size * n.size, n.f);
     }
-    const double afford = std::max<double>(
-        kDefaultMin, kDefaultMaxPerVertex * static_cast<double>(surface_vertices_));
-    const double need = estimate(cap, 1.0);
-    if (!balls || joint_sources == 0 || need <= afford) break;
-    joints_note = "; joints as points (balls around them would need " +
-                  std::to_string(static_cast<long>(need)) + " vertices)";
   }
   const SizeField& field = *field_ptr;
   // 6. The budget.
@@ -457,8 +445,7 @@ void DomainSizing::build(const Handles& H, const MeshingOptions& opt) {
   describe_ = "graded domain: element edges from " + fmt(scale_ * finest_) + " to " +
               fmt(scale_ * bulk_) + " (" + std::to_string(thin_sources_) +
               " surface points thinner than the bulk, " + std::to_string(joint_sources) +
-              " joints), about " + std::to_string(estimate_) + " vertices for " + budget +
-              joints_note;
+              " joints), about " + std::to_string(estimate_) + " vertices for " + budget;
 }
 
 }  // namespace bbw::detail
