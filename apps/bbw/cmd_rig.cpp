@@ -58,15 +58,21 @@ CharacterWeights bind_character(const std::vector<SurfacePart>& parts, const Han
   }
 }
 
-// The domain per part: the tets whose centroid is inside it, their vertices and mean edge.
+// A part's domain (the tets whose centroid is inside it, their vertices and mean edge) as
+// the report's fields, added to its entry.
+void add_part_domain(nlohmann::json& part, const PartDomain& pd) {
+  part["domain_vertices"] = pd.vertices;
+  part["domain_tets"] = pd.tets;
+  part["domain_mean_edge"] = pd.mean_edge;
+}
+
 nlohmann::json part_domain_json(const std::vector<SurfacePart>& parts, const CharacterWeights& cw) {
   nlohmann::json js = nlohmann::json::array();
-  for (size_t i = 0; i < parts.size() && i < cw.part_domain.size(); ++i)
-    js.push_back({{"name", parts[i].name},
-                  {"vertices", parts[i].V.rows()},
-                  {"domain_vertices", cw.part_domain[i].vertices},
-                  {"domain_tets", cw.part_domain[i].tets},
-                  {"domain_mean_edge", cw.part_domain[i].mean_edge}});
+  for (size_t i = 0; i < parts.size() && i < cw.part_domain.size(); ++i) {
+    nlohmann::json pj = {{"name", parts[i].name}, {"vertices", parts[i].V.rows()}};
+    add_part_domain(pj, cw.part_domain[i]);
+    js.push_back(pj);
+  }
   return js;
 }
 
@@ -155,12 +161,7 @@ int run_rig(const RigArgs& a) {
     for (size_t i = 0; i < rig.parts.size(); ++i) {
       const GltfPart& p = rig.parts[i];
       nlohmann::json pj = {{"name", p.name}, {"vertices", p.V.rows()}, {"triangles", p.F.rows()}};
-      if (i < cw.part_domain.size()) {
-        const PartDomain& pd = cw.part_domain[i];
-        pj["domain_vertices"] = pd.vertices;
-        pj["domain_tets"] = pd.tets;
-        pj["domain_mean_edge"] = pd.mean_edge;
-      }
+      if (i < cw.part_domain.size()) add_part_domain(pj, cw.part_domain[i]);
       parts.push_back(pj);
     }
     j["parts"] = parts;

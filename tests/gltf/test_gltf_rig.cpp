@@ -471,6 +471,19 @@ TEST(HeavyGltfRig, RigCommandOnTheCharacter) {
         }
   }
   EXPECT_EQ(rep["joints"].size(), back.joints.size());
+  // The domain per part: the body holds most tets, every count within the domain's.
+  ASSERT_EQ(rep["parts"].size(), back.parts.size());
+  long body_tets = 0;
+  for (const auto& p : rep["parts"]) {
+    ASSERT_TRUE(p.contains("domain_tets")) << p.dump();
+    EXPECT_LE(p["domain_tets"].get<long>(), rep["elements"].get<long>()) << p.dump();
+    EXPECT_LE(p["domain_vertices"].get<long>(), rep["vertices"].get<long>()) << p.dump();
+    if (p["name"].get<std::string>().find("'Body' primitive 0") != std::string::npos) {
+      body_tets = p["domain_tets"].get<long>();
+      EXPECT_GT(p["domain_mean_edge"].get<double>(), 0.0);
+    }
+  }
+  EXPECT_GT(body_tets, rep["elements"].get<long>() / 3);
   // Each weight function's entry is named by its joint (a joint's group, not a segment).
   GltfRigOptions as_run;
   as_run.exclude_joints = {"root"};
