@@ -4,18 +4,15 @@
 #include <Eigen/Dense>
 #include <algorithm>
 #include <array>
-#include <atomic>
 #include <cmath>
-#include <exception>
 #include <memory>
-#include <mutex>
 #include <sstream>
-#include <thread>
 #include <tuple>
 
 #include "bbw/error.hpp"
 #include "bbw/meshing.hpp"
 #include "meshing/closest_point.hpp"
+#include "meshing/parallel_for.hpp"
 
 namespace bbw {
 
@@ -282,30 +279,10 @@ class BoundaryGrid {
   std::vector<int> items_;
 };
 
-// Runs fn(i) for i in [0, n) on the hardware threads (chunks handed out in order).
+// Per point: a chunk of 256, a thread per 1,024.
 template <class Fn>
 void parallel_for(Eigen::Index n, Fn fn) {
-  const long hw = std::max(1u, std::thread::hardware_concurrency());
-  const int nt = static_cast<int>(std::clamp<long>(n / 1024, 1, hw));
-  std::atomic<Eigen::Index> next{0};
-  std::exception_ptr error;
-  std::mutex error_mutex;
-  auto worker = [&] {
-    constexpr Eigen::Index kChunk = 256;
-    try {
-      for (Eigen::Index s = next.fetch_add(kChunk); s < n; s = next.fetch_add(kChunk))
-        for (Eigen::Index i = s; i < std::min(n, s + kChunk); ++i) fn(i);
-    } catch (...) {
-      std::lock_guard<std::mutex> lock(error_mutex);
-      if (!error) error = std::current_exception();
-      next = n;
-    }
-  };
-  std::vector<std::thread> pool;
-  for (int t = 1; t < nt; ++t) pool.emplace_back(worker);
-  worker();
-  for (auto& t : pool) t.join();
-  if (error) std::rethrow_exception(error);
+  detail::parallel_for_items(n, fn, 1024, 256);
 }
 
 template <int Dim>

@@ -3,7 +3,6 @@
 #include <Eigen/Dense>
 #include <Eigen/Geometry>
 #include <algorithm>
-#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -12,7 +11,6 @@
 #include <memory>
 #include <numeric>
 #include <sstream>
-#include <thread>
 #include <unordered_map>
 
 #include "bbw/error.hpp"
@@ -20,6 +18,7 @@
 #include "copyleft/tetgen/tetgen.hpp"
 #include "meshing/mesh3d_detail.hpp"
 #include "meshing/near_faces.hpp"
+#include "meshing/parallel_for.hpp"
 #include "meshing/sizing.hpp"
 #include "meshing/solid.hpp"
 #include "meshing/triangle_bvh.hpp"
@@ -407,21 +406,14 @@ Eigen::MatrixXd graded_interior(const detail::DomainSizing& sizing, const Eigen:
       in.push_back(static_cast<int>(i));
   }
   std::vector<char> keep(in.size(), 0);
-  {
-    std::vector<std::thread> pool;
-    std::atomic<size_t> next{0};
-    auto worker = [&] {
-      for (size_t k = next++; k < in.size(); k = next++) {
+  detail::parallel_for_items(
+      in.size(),
+      [&](size_t k) {
         const Vec3 c = Q.row(in[k]).transpose();
         const double size = t.nodes()[static_cast<size_t>(cand[static_cast<size_t>(in[k])])].size;
         keep[k] = surface.distance(c) >= clearance * size;
-      }
-    };
-    const unsigned nt = std::clamp<unsigned>(std::thread::hardware_concurrency(), 1u, 64u);
-    for (unsigned i = 1; i < nt && in.size() > 4096; ++i) pool.emplace_back(worker);
-    worker();
-    for (auto& th : pool) th.join();
-  }
+      },
+      4096, 64);
   Eigen::MatrixXd P(std::count(keep.begin(), keep.end(), 1), 3);
   Eigen::Index at = 0;
   for (size_t k = 0; k < in.size(); ++k)

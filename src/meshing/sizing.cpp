@@ -2,12 +2,11 @@
 
 #include <Eigen/Geometry>
 #include <algorithm>
-#include <atomic>
 #include <cmath>
 #include <cstdio>
-#include <thread>
 #include <unordered_map>
 
+#include "meshing/parallel_for.hpp"
 #include "meshing/triangle_bvh.hpp"
 
 namespace bbw::detail {
@@ -41,20 +40,10 @@ std::string fmt(double x) {
   return buf;
 }
 
+// Rays and cells cost more than embed's points: a chunk of 64, a thread per 512.
 template <class Fn>
 void parallel_for(long n, Fn fn) {
-  const long hw = std::max(1u, std::thread::hardware_concurrency());
-  const int nt = static_cast<int>(std::clamp(n / 512, 1L, hw));
-  std::atomic<long> next{0};
-  auto worker = [&] {
-    constexpr long kChunk = 64;
-    for (long s = next.fetch_add(kChunk); s < n; s = next.fetch_add(kChunk))
-      for (long i = s; i < std::min(n, s + kChunk); ++i) fn(i);
-  };
-  std::vector<std::thread> pool;
-  for (int t = 1; t < nt; ++t) pool.emplace_back(worker);
-  worker();
-  for (auto& t : pool) t.join();
+  parallel_for_items(n, fn, 512, 64);
 }
 
 double box_distance(const Vec3& p, const Vec3& lo, double size) {

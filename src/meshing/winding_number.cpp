@@ -1,12 +1,11 @@
 #include <Eigen/Geometry>
 #include <algorithm>
-#include <atomic>
 #include <cmath>
 #include <numbers>
-#include <thread>
 
 #include "bbw/error.hpp"
 #include "bbw/meshing.hpp"
+#include "meshing/parallel_for.hpp"
 #include "meshing/winding_number_tree.hpp"
 
 namespace bbw {
@@ -18,12 +17,6 @@ namespace {
 constexpr int kLeafSize = 8;
 // Largest cap evaluated when the far field is on.
 constexpr int kFarCap = 16;
-
-// Threads for `work` items: all hardware threads, fewer for small jobs.
-int thread_count(long work) {
-  const long hw = std::max(1u, std::thread::hardware_concurrency());
-  return static_cast<int>(std::clamp(work / 2048, 1L, hw));
-}
 
 }  // namespace
 
@@ -199,21 +192,16 @@ double WindingNumberTree::value(const Eigen::Vector3d& q, bool far_field) const 
 Eigen::VectorXd WindingNumberTree::evaluate(const Eigen::MatrixXd& Q) const {
   const long nq = static_cast<long>(Q.rows());
   Eigen::VectorXd w(nq);
-  const int nt = thread_count(nq * std::max<long>(1, static_cast<long>(F_.rows()) / 64));
-  std::atomic<long> next{0};
-  auto worker = [&] {
-    constexpr long kChunk = 256;
-    for (long s = next.fetch_add(kChunk); s < nq; s = next.fetch_add(kChunk))
-      for (long i = s; i < std::min(nq, s + kChunk); ++i) {
+  // A thread per 2,048 units of work, a query costing about #F / 64 of them.
+  const long per_query = std::max<long>(1, static_cast<long>(F_.rows()) / 64);
+  parallel_for_items(
+      nq,
+      [&](long i) {
         const Eigen::Vector3d q = Q.row(i).transpose();
         w(i) = value(q, beta2_ > 0.0);
         if (beta2_ > 0.0 && std::abs(std::abs(w(i)) - 0.5) < 0.15) w(i) = value(q, false);
-      }
-  };
-  std::vector<std::thread> pool;
-  for (int t = 1; t < nt; ++t) pool.emplace_back(worker);
-  worker();
-  for (auto& t : pool) t.join();
+      },
+      std::max<long>(1, 2048 / per_query), 256);
   return w;
 }
 
